@@ -1,0 +1,189 @@
+//! Feedback linearisation around a law: τ = M p + h, with guards, limits and flags.
+use crate::{
+    ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, Reference,
+    StepError,
+};
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
+
+/// One step's output.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command<T: Real, const N: usize> {
+    /// Joint torques, N·m; always finite.
+    pub tau: SVector<T, N>,
+    /// What happened in the step.
+    pub flags: Flags,
+    /// Why the step fell back to its defined output, if it did.
+    pub error: Option<StepError>,
+}
+
+/// The controller's mutable state: the last command and counters of flagged steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControllerState<T: Real, const N: usize> {
+    /// The last command issued.
+    pub last: Command<T, N>,
+    /// Steps taken.
+    pub steps: u64,
+    /// Steps in which Ĵ was damped.
+    pub singular_steps: u64,
+    /// Steps in which a torque was clipped.
+    pub saturated_steps: u64,
+    /// Steps that fell back to the defined output.
+    pub fallback_steps: u64,
+}
+
+impl<T: Real, const N: usize> ControllerState<T, N> {
+    /// A fresh state: zero torque, no steps.
+    pub fn new() -> Self {
+        Self {
+            last: Command {
+                tau: SVector::zeros(),
+                flags: Flags::empty(),
+                error: None,
+            },
+            steps: 0,
+            singular_steps: 0,
+            saturated_steps: 0,
+            fallback_steps: 0,
+        }
+    }
+}
+
+impl<T: Real, const N: usize> Default for ControllerState<T, N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// A task-space controller: a dynamics model (M, h), a Jacobian estimate, a law and its gains.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<T: Real, A, const N: usize> {
+    /// The dynamics model M(q), h(q, q̇) the controller linearises with.
+    pub model: A,
+    /// The controller's Ĵ.
+    pub jacobian: JacobianModel<T, A>,
+    /// The law.
+    pub law: Law<T>,
+    /// Task-space gains.
+    pub gains: Gains<T, N>,
+    /// The guarded inverse of Ĵ.
+    pub inverse: GuardedInverse<T>,
+    /// Optional symmetric per-joint torque limits |τ_i| ≤ limit_i, N·m.
+    pub torque_limit: Option<SVector<T, N>>,
+}
+
+impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
+    /// A controller with the default guarded inverse and no torque limits.
+    pub fn new(model: A, jacobian: JacobianModel<T, A>, law: Law<T>, gains: Gains<T, N>) -> Self {
+        Self {
+            model,
+            jacobian,
+            law,
+            gains,
+            inverse: GuardedInverse::default(),
+            torque_limit: None,
+        }
+    }
+
+    /// Checks every configuration value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.gains.validate()?;
+        self.jacobian.validate()?;
+        self.inverse.validate()?;
+        if let Law::Paper(p) = self.law {
+            PaperLaw::with_relaxation(p.relaxation)?;
+        }
+        if let Some(limit) = &self.torque_limit {
+            if !limit.iter().all(|l| l.is_finite() && *l > T::zero()) {
+                return Err(ConfigError {
+                    field: "torque_limit",
+                    reason: "limits must be finite and > 0",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// One control step: the torque for measurement `m` and reference `r`.
+    ///
+    /// Time budget: it runs once per control period (1 ms at 1 kHz) and must take a small part
+    /// of it: under 50 ns for f64 with 2 joints on the development host, and on the order of
+    /// 1 000 instructions for f32 on a Cortex-M4F (see README for the measured figures).
+    /// Constant time, no allocation, no panic; the torque is always finite. A non-finite input
+    /// gives gravity compensation G(q) (zero torque if q itself is not finite), flagged with
+    /// [`Flags::NON_FINITE_INPUT`] and [`Flags::FALLBACK`].
+    pub fn step(
+        &self,
+        state: &mut ControllerState<T, N>,
+        m: &Measurement<T, N, N>,
+        r: &Reference<T, N>,
+    ) -> Command<T, N> {
+        let bad_input = m.first_non_finite().or_else(|| r.first_non_finite());
+        let mut cmd = match bad_input {
+            Some(field) => {
+                self.fallback(m, Flags::NON_FINITE_INPUT, StepError::NonFiniteInput(field))
+            }
+            None => self.linearise(m, r),
+        };
+        if let Some(limit) = &self.torque_limit {
+            let clipped = cmd.tau.zip_map(limit, |t, l| t.max(-l).min(l));
+            if clipped != cmd.tau {
+                cmd.flags.insert(Flags::SATURATED);
+                cmd.tau = clipped;
+            }
+        }
+        state.steps += 1;
+        state.singular_steps += u64::from(cmd.flags.contains(Flags::SINGULAR));
+        state.saturated_steps += u64::from(cmd.flags.contains(Flags::SATURATED));
+        state.fallback_steps += u64::from(cmd.flags.contains(Flags::FALLBACK));
+        state.last = cmd;
+        cmd
+    }
+
+    #[inline]
+    fn linearise(&self, m: &Measurement<T, N, N>, r: &Reference<T, N>) -> Command<T, N> {
+        let terms = self.model.terms(&m.q, &m.qd);
+        let (j_hat, jdot_qdot_hat) = self.jacobian.estimate(&terms, &m.q, &m.qd);
+        let input = LawInput {
+            meas: m,
+            reference: r,
+            gains: &self.gains,
+            j_hat: &j_hat,
+            jdot_qdot_hat: &jdot_qdot_hat,
+        };
+        let (p, singular) = self.law.acceleration(&input, &self.inverse);
+        let tau = terms.mass * p + terms.bias;
+        if !tau.iter().all(|x| x.is_finite()) {
+            return self.fallback(m, Flags::NON_FINITE_OUTPUT, StepError::NonFiniteOutput);
+        }
+        let mut flags = Flags::empty();
+        if singular {
+            flags.insert(Flags::SINGULAR);
+        }
+        Command {
+            tau,
+            flags,
+            error: None,
+        }
+    }
+
+    fn fallback(&self, m: &Measurement<T, N, N>, why: Flags, error: StepError) -> Command<T, N> {
+        let q_finite = m.q.iter().all(|x| x.is_finite());
+        let g = if q_finite {
+            self.model.gravity(&m.q)
+        } else {
+            SVector::zeros()
+        };
+        let tau = if g.iter().all(|x| x.is_finite()) {
+            g
+        } else {
+            SVector::zeros()
+        };
+        Command {
+            tau,
+            flags: why | Flags::FALLBACK,
+            error: Some(error),
+        }
+    }
+}
+
+use crate::PaperLaw;

@@ -1,0 +1,89 @@
+//! Per-step flags and the crate's `Copy` error types.
+
+/// What happened in one controller step, as a bit set that fits a wire message.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Flags(pub u16);
+
+impl Flags {
+    /// Ĵ was near-singular: the damped least-squares inverse was used.
+    pub const SINGULAR: Flags = Flags(1 << 0);
+    /// At least one joint torque was clipped to its limit.
+    pub const SATURATED: Flags = Flags(1 << 1);
+    /// A measurement or reference held a NaN or an infinity.
+    pub const NON_FINITE_INPUT: Flags = Flags(1 << 2);
+    /// The law produced a non-finite torque (it was replaced).
+    pub const NON_FINITE_OUTPUT: Flags = Flags(1 << 3);
+    /// The torque is the fallback (gravity compensation, or zero if q itself is not finite).
+    pub const FALLBACK: Flags = Flags(1 << 4);
+
+    /// No flag set.
+    pub const fn empty() -> Self {
+        Flags(0)
+    }
+    /// True when no flag is set.
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+    /// True when every flag of `other` is set in `self`.
+    pub const fn contains(self, other: Flags) -> bool {
+        self.0 & other.0 == other.0
+    }
+    /// Sets the flags of `other`.
+    pub fn insert(&mut self, other: Flags) {
+        self.0 |= other.0;
+    }
+    /// The raw bits.
+    pub const fn bits(self) -> u16 {
+        self.0
+    }
+}
+
+impl core::ops::BitOr for Flags {
+    type Output = Flags;
+    fn bitor(self, rhs: Flags) -> Flags {
+        Flags(self.0 | rhs.0)
+    }
+}
+
+/// Why a step fell back to its defined output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepError {
+    /// The named input (a measurement or reference field) was not finite.
+    NonFiniteInput(&'static str),
+    /// The law's torque was not finite although every input was.
+    NonFiniteOutput,
+}
+
+impl StepError {
+    /// A stable numeric code, for logs and wire messages (0 means no error).
+    pub const fn code(self) -> u16 {
+        match self {
+            StepError::NonFiniteInput(_) => 1,
+            StepError::NonFiniteOutput => 2,
+        }
+    }
+}
+
+impl core::fmt::Display for StepError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            StepError::NonFiniteInput(field) => write!(f, "non-finite input `{field}`"),
+            StepError::NonFiniteOutput => f.write_str("non-finite torque from the law"),
+        }
+    }
+}
+
+/// A configuration value that cannot be used, naming the field and the rule it breaks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConfigError {
+    /// The field, as the scenario file names it.
+    pub field: &'static str,
+    /// The rule it breaks.
+    pub reason: &'static str,
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field, self.reason)
+    }
+}

@@ -1,0 +1,46 @@
+//! Diagonal task-space PD gains.
+use crate::{trajectory::Reference, ConfigError};
+use armloop_shared::{Measurement, Real, SVector};
+
+/// Diagonal gains of the task-space law Ẍd + Kv (Ẋd − Ẋ) + Kp (Xd − X).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains<T: Real, const N: usize> {
+    /// Position gain per axis, 1/s².
+    pub kp: SVector<T, N>,
+    /// Velocity gain per axis, 1/s.
+    pub kv: SVector<T, N>,
+}
+
+impl<T: Real, const N: usize> Gains<T, N> {
+    /// The same gains on every axis.
+    pub fn uniform(kp: T, kv: T) -> Self {
+        Self {
+            kp: SVector::repeat(kp),
+            kv: SVector::repeat(kv),
+        }
+    }
+
+    /// Gains must be finite and non-negative.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let ok = |v: &SVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
+        if !ok(&self.kp) {
+            return Err(ConfigError {
+                field: "kp",
+                reason: "gains must be finite and >= 0",
+            });
+        }
+        if !ok(&self.kv) {
+            return Err(ConfigError {
+                field: "kv",
+                reason: "gains must be finite and >= 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// The commanded task acceleration u = Ẍd + Kv (Ẋd − Ẋ) + Kp (Xd − X).
+    #[inline]
+    pub fn command(&self, m: &Measurement<T, N, N>, r: &Reference<T, N>) -> SVector<T, N> {
+        r.xdd + self.kv.component_mul(&(r.xd - m.xd)) + self.kp.component_mul(&(r.x - m.x))
+    }
+}

@@ -1,0 +1,52 @@
+//! The trait every control law implements, and the configuration-chosen set of laws.
+use crate::{ComputedTorque, Gains, GuardedInverse, PaperLaw, Reference};
+use armloop_shared::{Measurement, Real, SMatrix, SVector};
+
+/// What a law sees at one step.
+#[derive(Clone, Copy, Debug)]
+pub struct LawInput<'a, T: Real, const N: usize> {
+    /// The measurement of this sample.
+    pub meas: &'a Measurement<T, N, N>,
+    /// The reference at this sample's time.
+    pub reference: &'a Reference<T, N>,
+    /// The task-space gains.
+    pub gains: &'a Gains<T, N>,
+    /// The controller's Jacobian estimate Ĵ(q).
+    pub j_hat: &'a SMatrix<T, N, N>,
+    /// The controller's estimate of J̇ q̇.
+    pub jdot_qdot_hat: &'a SVector<T, N>,
+}
+
+/// A task-space law in feedback-linearised form: it returns the joint acceleration p of
+/// τ = M p + h, and whether the guarded inverse had to damp Ĵ.
+pub trait ControlLaw<T: Real, const N: usize> {
+    /// The commanded joint acceleration p, rad/s², and the singularity flag.
+    fn acceleration(
+        &self,
+        input: &LawInput<'_, T, N>,
+        inverse: &GuardedInverse<T>,
+    ) -> (SVector<T, N>, bool);
+}
+
+/// The laws a scenario can choose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Law<T: Real> {
+    /// The paper's eq. 19 with relaxation λ.
+    Paper(PaperLaw<T>),
+    /// Task-space computed torque with Ĵ: `naive` with an approximate Ĵ, `exact` with the true J.
+    ComputedTorque(ComputedTorque),
+}
+
+impl<T: Real, const N: usize> ControlLaw<T, N> for Law<T> {
+    #[inline]
+    fn acceleration(
+        &self,
+        input: &LawInput<'_, T, N>,
+        inverse: &GuardedInverse<T>,
+    ) -> (SVector<T, N>, bool) {
+        match self {
+            Law::Paper(l) => l.acceleration(input, inverse),
+            Law::ComputedTorque(l) => l.acceleration(input, inverse),
+        }
+    }
+}

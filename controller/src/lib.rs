@@ -1,0 +1,61 @@
+//! Allocation-free task-space controllers for a serial arm whose Jacobian is only approximately
+//! known, after "Reducing the Error of Manipulator Jacobian in the Control System".
+//!
+//! `#![no_std]` without `alloc`. Shapes live in types (`N` joints, `SVector`/`SMatrix`), values at
+//! run time; configuration is `&self`, mutable state is a separate `&mut State`.
+//!
+//! - [`trajectory`]: hold, circle, line and quintic references with analytic Xd, Ẋd, Ẍd.
+//! - [`inverse`]: the guarded inverse of Ĵ (damped least squares near a singularity).
+//! - [`jacobian_error`]: what the controller believes Ĵ is: exact, (1 − k) J, or another model.
+//! - [`paper`]: eq. 19 with a relaxation gain λ; [`computed_torque`]: the `naive` baseline and the
+//!   `exact` oracle; [`law`]: the trait they share.
+//! - [`controller`]: feedback linearisation τ = M p + h around a law, with input guards, torque
+//!   limits and flags.
+//!
+//! ```
+//! use armloop_controller::{
+//!     Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law, PaperLaw,
+//!     trajectory::Trajectory,
+//! };
+//! use armloop_shared::{Measurement, SerialArm, TwoLink, SVector};
+//!
+//! let arm = TwoLink::<f64>::paper();
+//! let ctl = Controller::new(
+//!     arm,
+//!     JacobianModel::Scalar { k: 0.6 },
+//!     Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
+//!     Gains::uniform(100.0, 20.0),
+//! );
+//! let mut state = ControllerState::new();
+//! let q = SVector::<f64, 2>::new(0.3, 1.2);
+//! let mut m = Measurement::zeros();
+//! m.q = q;
+//! m.x = arm.forward_kinematics(&q);
+//! let reference = Trajectory::Hold { point: m.x }.sample(0.0);
+//! let cmd = ctl.step(&mut state, &m, &reference);
+//! // At rest on the reference, with q̈ = 0 measured, the command is gravity compensation.
+//! assert!((cmd.tau - arm.gravity(&q)).norm() < 1e-9);
+//! assert!(cmd.flags.is_empty());
+//! ```
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod computed_torque;
+pub mod controller;
+pub mod flags;
+pub mod gains;
+pub mod inverse;
+pub mod jacobian_error;
+pub mod law;
+pub mod paper;
+pub mod trajectory;
+
+pub use computed_torque::ComputedTorque;
+pub use controller::{Command, Controller, ControllerState};
+pub use flags::{ConfigError, Flags, StepError};
+pub use gains::Gains;
+pub use inverse::GuardedInverse;
+pub use jacobian_error::JacobianModel;
+pub use law::{ControlLaw, Law, LawInput};
+pub use paper::PaperLaw;
+pub use trajectory::{Reference, Trajectory};

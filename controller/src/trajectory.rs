@@ -1,0 +1,149 @@
+//! Reference trajectories with analytic position, velocity and acceleration.
+use armloop_shared::{Real, SVector};
+
+/// The reference at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference<T: Real, const D: usize> {
+    /// Xd, m.
+    pub x: SVector<T, D>,
+    /// Ẋd, m/s.
+    pub xd: SVector<T, D>,
+    /// Ẍd, m/s².
+    pub xdd: SVector<T, D>,
+}
+
+impl<T: Real, const D: usize> Reference<T, D> {
+    /// The name of the first non-finite field, if any.
+    pub fn first_non_finite(&self) -> Option<&'static str> {
+        let finite = |v: &SVector<T, D>| v.iter().all(|x| x.is_finite());
+        if !finite(&self.x) {
+            Some("xd_ref")
+        } else if !finite(&self.xd) {
+            Some("xd_dot_ref")
+        } else if !finite(&self.xdd) {
+            Some("xd_ddot_ref")
+        } else {
+            None
+        }
+    }
+}
+
+/// A task-space reference.
+///
+/// ```
+/// use armloop_controller::Trajectory;
+/// use armloop_shared::SVector;
+/// let t = Trajectory::Quintic {
+///     from: SVector::<f64, 2>::new(0.0, 5.0),
+///     to: SVector::new(1.0, 5.0),
+///     duration: 2.0,
+/// };
+/// let mid = t.sample(1.0);
+/// assert!((mid.x[0] - 0.5).abs() < 1e-12 && mid.xdd.norm() < 1e-12);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Trajectory<T: Real, const D: usize> {
+    /// Stay at a point.
+    Hold {
+        /// The point, m.
+        point: SVector<T, D>,
+    },
+    /// X = c + r (cos(ωt + φ) u + sin(ωt + φ) v), for orthonormal u, v.
+    Circle {
+        /// Centre c, m.
+        center: SVector<T, D>,
+        /// First in-plane unit axis u.
+        u: SVector<T, D>,
+        /// Second in-plane unit axis v.
+        v: SVector<T, D>,
+        /// Radius r, m.
+        radius: T,
+        /// Angular rate ω, rad/s.
+        omega: T,
+        /// Phase φ at t = 0, rad.
+        phase: T,
+    },
+    /// From `from` to `to` at constant speed over `duration`, then hold at `to`.
+    Line {
+        /// Start point, m.
+        from: SVector<T, D>,
+        /// End point, m.
+        to: SVector<T, D>,
+        /// Travel time, s.
+        duration: T,
+    },
+    /// From `from` to `to` with the quintic s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (zero velocity and
+    /// acceleration at both ends), then hold at `to`.
+    Quintic {
+        /// Start point, m.
+        from: SVector<T, D>,
+        /// End point, m.
+        to: SVector<T, D>,
+        /// Travel time, s.
+        duration: T,
+    },
+}
+
+impl<T: Real, const D: usize> Trajectory<T, D> {
+    /// Xd, Ẋd, Ẍd at time `t` (s).
+    pub fn sample(&self, t: T) -> Reference<T, D> {
+        let zero = SVector::zeros();
+        match *self {
+            Trajectory::Hold { point } => Reference {
+                x: point,
+                xd: zero,
+                xdd: zero,
+            },
+            Trajectory::Circle {
+                center,
+                u,
+                v,
+                radius,
+                omega,
+                phase,
+            } => {
+                let (s, c) = (omega * t + phase).sincos();
+                let (rw, rw2) = (radius * omega, radius * omega * omega);
+                Reference {
+                    x: center + (u * c + v * s) * radius,
+                    xd: (v * c - u * s) * rw,
+                    xdd: -(u * c + v * s) * rw2,
+                }
+            }
+            Trajectory::Line { from, to, duration } => {
+                if t <= T::zero() {
+                    Self::Hold { point: from }.sample(t)
+                } else if t >= duration {
+                    Self::Hold { point: to }.sample(t)
+                } else {
+                    let d = to - from;
+                    Reference {
+                        x: from + d * (t / duration),
+                        xd: d / duration,
+                        xdd: zero,
+                    }
+                }
+            }
+            Trajectory::Quintic { from, to, duration } => {
+                if t <= T::zero() {
+                    return Self::Hold { point: from }.sample(t);
+                }
+                if t >= duration {
+                    return Self::Hold { point: to }.sample(t);
+                }
+                let tau = t / duration;
+                let (t2, t3) = (tau * tau, tau * tau * tau);
+                let l = T::lit;
+                let s = l(10.0) * t3 - l(15.0) * t3 * tau + l(6.0) * t3 * t2;
+                let sd = (l(30.0) * t2 - l(60.0) * t3 + l(30.0) * t2 * t2) / duration;
+                let sdd = (l(60.0) * tau - l(180.0) * t2 + l(120.0) * t3) / (duration * duration);
+                let d = to - from;
+                Reference {
+                    x: from + d * s,
+                    xd: d * sd,
+                    xdd: d * sdd,
+                }
+            }
+        }
+    }
+}

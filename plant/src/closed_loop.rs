@@ -1,0 +1,82 @@
+//! The closed-loop runner: plant and controller stepped in one process.
+use crate::{Divergence, Plant};
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
+
+/// What the controller side returns for one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickOutput<T: Real, const N: usize> {
+    /// The torque to apply, N·m.
+    pub tau: SVector<T, N>,
+    /// The controller's flags.
+    pub flags: u16,
+    /// The reference position Xd at this sample, for the log, m.
+    pub reference: SVector<T, N>,
+}
+
+/// One logged sample: the measurement and the answer to it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickRecord<T: Real, const N: usize> {
+    /// Sample index.
+    pub k: u64,
+    /// The measurement at sample k.
+    pub meas: Measurement<T, N, N>,
+    /// The controller's answer.
+    pub out: TickOutput<T, N>,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Status {
+    /// Every tick ran.
+    Ok,
+    /// The state blew up; the records stop before it.
+    Diverged(Divergence),
+}
+
+/// The records of a run and how it ended.
+#[derive(Clone, Debug)]
+pub struct RunResult<T: Real, const N: usize> {
+    /// One record per completed sample.
+    pub records: Vec<TickRecord<T, N>>,
+    /// Ok, or where and why it diverged.
+    pub status: Status,
+}
+
+/// Runs `ticks` samples: measure, ask `controller`, apply and integrate. Stops with
+/// [`Status::Diverged`] instead of producing non-finite records.
+pub fn run<T, A, F, const N: usize>(
+    plant: &mut Plant<T, A, N>,
+    ticks: u64,
+    mut controller: F,
+) -> RunResult<T, N>
+where
+    T: Real,
+    A: SerialArm<T, N, N>,
+    F: FnMut(&Measurement<T, N, N>) -> TickOutput<T, N>,
+{
+    let mut records = Vec::with_capacity(ticks as usize);
+    for _ in 0..ticks {
+        let k = plant.tick();
+        let meas = match plant.measure() {
+            Ok(m) => m,
+            Err(d) => {
+                return RunResult {
+                    records,
+                    status: Status::Diverged(d),
+                }
+            }
+        };
+        let out = controller(&meas);
+        records.push(TickRecord { k, meas, out });
+        if let Err(d) = plant.advance(&out.tau) {
+            return RunResult {
+                records,
+                status: Status::Diverged(d),
+            };
+        }
+    }
+    RunResult {
+        records,
+        status: Status::Ok,
+    }
+}

@@ -1,0 +1,124 @@
+//! The simulated arm: state, held torque, integrator and sensor.
+use crate::{rk4_step, Divergence, JointState, Noise, Sensor};
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
+
+/// Rates and limits of the simulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantConfig {
+    /// Control period, s (the torque is held over it).
+    pub dt: f64,
+    /// RK4 steps per control period.
+    pub substeps: u32,
+    /// A joint speed above this is reported as divergence, rad/s.
+    pub qd_limit: f64,
+}
+
+impl Default for PlantConfig {
+    /// 1 kHz control, 10 RK4 substeps, divergence above 1 000 rad/s.
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            substeps: 10,
+            qd_limit: 1e3,
+        }
+    }
+}
+
+/// The simulated arm.
+#[derive(Clone, Debug)]
+pub struct Plant<T: Real, A, const N: usize> {
+    arm: A,
+    config: PlantConfig,
+    state: JointState<T, N>,
+    tau: SVector<T, N>,
+    tick: u64,
+    sensor: Sensor,
+}
+
+impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Plant<T, A, N> {
+    /// An arm at rest at `q0`, with zero torque held.
+    pub fn new(arm: A, config: PlantConfig, q0: SVector<T, N>, noise: Noise) -> Self {
+        Self {
+            arm,
+            config,
+            state: JointState {
+                q: q0,
+                qd: SVector::zeros(),
+            },
+            tau: SVector::zeros(),
+            tick: 0,
+            sensor: Sensor::new(noise),
+        }
+    }
+
+    /// Simulated time of the current sample, s (tick × dt, so it does not drift).
+    pub fn time(&self) -> f64 {
+        self.tick as f64 * self.config.dt
+    }
+
+    /// The sample index.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The true joint state.
+    pub fn state(&self) -> &JointState<T, N> {
+        &self.state
+    }
+
+    /// The torque currently held, N·m.
+    pub fn held_torque(&self) -> &SVector<T, N> {
+        &self.tau
+    }
+
+    /// The arm model.
+    pub fn arm(&self) -> &A {
+        &self.arm
+    }
+
+    /// The reading at the current sample; q̈ is the response to the torque still held (the
+    /// previous command), read just before the new command applies.
+    pub fn measure(&mut self) -> Result<Measurement<T, N, N>, Divergence> {
+        let s = self.state;
+        let qdd = self
+            .arm
+            .forward_dynamics(&s.q, &s.qd, &self.tau)
+            .ok_or_else(|| self.diverged("mass matrix not positive definite", f64::NAN))?;
+        Ok(self
+            .sensor
+            .read(&self.arm, T::lit(self.time()), &s.q, &s.qd, &qdd))
+    }
+
+    /// Applies `tau`, holds it for one control period and advances to the next sample.
+    pub fn advance(&mut self, tau: &SVector<T, N>) -> Result<(), Divergence> {
+        if !tau.iter().all(|x| x.is_finite()) {
+            return Err(self.diverged("non-finite torque command", f64::NAN));
+        }
+        self.tau = *tau;
+        let h = T::lit(self.config.dt / f64::from(self.config.substeps.max(1)));
+        let mut s = self.state;
+        for _ in 0..self.config.substeps.max(1) {
+            s = rk4_step(&self.arm, &s, &self.tau, h)
+                .ok_or_else(|| self.diverged("mass matrix not positive definite", f64::NAN))?;
+        }
+        self.tick += 1;
+        let finite = s.q.iter().chain(s.qd.iter()).all(|x| x.is_finite());
+        if !finite {
+            return Err(self.diverged("non-finite joint state", f64::NAN));
+        }
+        let speed = s.qd.amax().to_f64();
+        self.state = s;
+        if speed > self.config.qd_limit {
+            return Err(self.diverged("joint speed above the limit, rad/s", speed));
+        }
+        Ok(())
+    }
+
+    fn diverged(&self, reason: &'static str, value: f64) -> Divergence {
+        Divergence {
+            t: self.time(),
+            reason,
+            value,
+        }
+    }
+}

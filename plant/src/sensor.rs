@@ -1,0 +1,91 @@
+//! The sensor model: what the controller is told at each sample.
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+
+/// Standard deviations of additive white Gaussian noise per channel (0 = exact).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Noise {
+    /// Seed of the noise generator; the same seed gives the same noise.
+    pub seed: u64,
+    /// On q, rad.
+    pub q: f64,
+    /// On q̇, rad/s.
+    pub qd: f64,
+    /// On q̈, rad/s².
+    pub qdd: f64,
+    /// On X, m.
+    pub x: f64,
+    /// On Ẋ, m/s.
+    pub xd: f64,
+    /// On Ẍ, m/s².
+    pub xdd: f64,
+}
+
+impl Noise {
+    fn is_zero(&self) -> bool {
+        [self.q, self.qd, self.qdd, self.x, self.xd, self.xdd]
+            .iter()
+            .all(|s| *s == 0.0)
+    }
+}
+
+/// Joint encoders, a joint acceleration sensor and an external task-space sensor.
+#[derive(Clone, Debug)]
+pub struct Sensor {
+    noise: Noise,
+    rng: Pcg64Mcg,
+}
+
+impl Sensor {
+    /// A sensor with the given noise (all zeros: exact readings).
+    pub fn new(noise: Noise) -> Self {
+        Self {
+            noise,
+            rng: Pcg64Mcg::seed_from_u64(noise.seed),
+        }
+    }
+
+    /// The reading at time `t` of an arm in state (q, q̇) with joint acceleration q̈.
+    /// X, Ẋ = J q̇ and Ẍ = J q̈ + J̇ q̇ come from the true kinematics.
+    pub fn read<T: Real, A: SerialArm<T, N, N>, const N: usize>(
+        &mut self,
+        arm: &A,
+        t: T,
+        q: &SVector<T, N>,
+        qd: &SVector<T, N>,
+        qdd: &SVector<T, N>,
+    ) -> Measurement<T, N, N> {
+        let (j, jdqd) = arm.kinematics(q, qd);
+        let mut m = Measurement {
+            t,
+            q: *q,
+            qd: *qd,
+            qdd: *qdd,
+            x: arm.forward_kinematics(q),
+            xd: j * qd,
+            xdd: j * qdd + jdqd,
+        };
+        if !self.noise.is_zero() {
+            let n = self.noise;
+            let rng = &mut self.rng;
+            let mut add = |v: &mut SVector<T, N>, sigma: f64| {
+                if sigma > 0.0 {
+                    if let Ok(d) = Normal::new(0.0, sigma) {
+                        for x in v.iter_mut() {
+                            *x += T::lit(d.sample(rng));
+                        }
+                    }
+                }
+            };
+            add(&mut m.q, n.q);
+            add(&mut m.qd, n.qd);
+            add(&mut m.qdd, n.qdd);
+            add(&mut m.x, n.x);
+            add(&mut m.xd, n.xd);
+            add(&mut m.xdd, n.xdd);
+        }
+        m
+    }
+}

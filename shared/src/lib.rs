@@ -1,0 +1,25 @@
+//! Robot models shared by the armloop controller and plant.
+//!
+//! `#![no_std]`, no `alloc`: every shape is a type (`SVector<T, N>`, `SMatrix<T, D, N>`), every
+//! value is chosen at run time. Units are SI throughout: metres, radians, seconds, kilograms,
+//! newton-metres.
+//!
+//! - [`Real`]: the scalar (f32 or f64).
+//! - [`SerialArm`]: a serial arm with `N` joints and a task space of `D` dimensions: forward
+//!   kinematics X(q), Jacobian J(q), J̇(q, q̇) q̇, mass matrix M(q) and bias h(q, q̇) = V + G + F.
+//! - [`TwoLink`]: the paper's planar 2-link arm with point masses at the link ends.
+//! - [`Measurement`]: what the sensors report at one sample.
+#![no_std]
+#![deny(missing_docs)]
+
+mod arm;
+mod measurement;
+mod real;
+mod two_link;
+
+pub use arm::{ArmTerms, SerialArm};
+pub use measurement::Measurement;
+pub use real::Real;
+pub use two_link::{Elbow, JointFriction, TwoLink};
+
+pub use nalgebra::{SMatrix, SVector};

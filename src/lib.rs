@@ -1,0 +1,12 @@
+//! armloop: task-space control of a robot arm whose Jacobian is only approximately known.
+//!
+//! This crate is the command-line shell around the `no_std` core: scenario files, the offline
+//! simulation, reports, and the paper's case table. See README for the architecture.
+#![deny(missing_docs)]
+
+pub mod paper_cases;
+pub mod report;
+pub mod scenario;
+pub mod sim;
+
+pub use scenario::{Scenario, ScenarioError};
