@@ -235,6 +235,13 @@ pub fn write_summary(path: &Path, s: &Summary) -> std::io::Result<()> {
     writeln!(f)
 }
 
+/// A plotted curve: its label, colour and what it takes from the error vector.
+type Series = (
+    &'static str,
+    plotters::style::RGBColor,
+    fn(&[f64; 2]) -> f64,
+);
+
 /// Draws the error against time (x, y and |e|) as SVG, like the paper's Figs 4–8.
 pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io::Result<()> {
     use plotters::prelude::*;
@@ -265,7 +272,7 @@ pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io:
             .x_desc("t [s]")
             .y_desc("position error [m]")
             .draw()?;
-        let series: [(&str, RGBColor, fn(&[f64; 2]) -> f64); 3] = [
+        let series: [Series; 3] = [
             ("e_x", BLUE, |e| e[0]),
             ("e_y", RED, |e| e[1]),
             ("|e|", BLACK, |e| (e[0] * e[0] + e[1] * e[1]).sqrt()),
