@@ -355,7 +355,7 @@ impl Scenario {
             let inner = e.into_inner().to_string();
             err(
                 if path == "." { "" } else { &path },
-                inner.trim().to_string(),
+                inner.lines().next().unwrap_or("").trim().to_string(),
             )
         })?;
         sc.validate()?;

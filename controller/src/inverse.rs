@@ -5,8 +5,8 @@ use armloop_shared::{Real, SMatrix, SVector};
 /// Solves Ĵ y = r, switching to a damped least-squares inverse near a singularity.
 ///
 /// Away from a singularity (|det Ĵ| ≥ `det_min`) it is the exact solve. Below, it is
-/// y = Ĵᵀ (Ĵ Ĵᵀ + μ² I)⁻¹ r with μ² = `damping`² (1 − (|det Ĵ| / `det_min`)²), so the damping
-/// grows from zero at the switch (no jump in the command) to `damping`² at det Ĵ = 0, where the
+/// y = Ĵᵀ (Ĵ Ĵᵀ + μ² I)⁻¹ r with μ² = `damping`² (1 − |det Ĵ| / `det_min`)² (Nakamura and
+/// Hanafusa's schedule), so the damping grows from zero at the switch (no jump in the command) to `damping`² at det Ĵ = 0, where the
 /// result stays finite.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuardedInverse<T: Real> {
@@ -59,7 +59,7 @@ impl<T: Real> GuardedInverse<T> {
             return (y, false);
         }
         let ratio = (det / self.det_min).min(T::one());
-        let mu2 = self.damping * self.damping * (T::one() - ratio * ratio);
+        let mu2 = self.damping * self.damping * (T::one() - ratio) * (T::one() - ratio);
         let jt = j.transpose();
         let a = j * jt + SMatrix::<T, N, N>::identity() * mu2;
         match a.cholesky() {

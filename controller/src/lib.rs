@@ -38,6 +38,7 @@
 //! assert!(cmd.flags.is_empty());
 //! ```
 #![no_std]
+#![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod computed_torque;

@@ -5,6 +5,7 @@
 //! steps, solving M q̈ = τ − h by a Cholesky solve. At each sample it reports q, q̇, the q̈ that
 //! the previous torque produced at this state, and X, Ẋ, Ẍ from the true kinematics, with
 //! optional seeded Gaussian noise.
+#![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod closed_loop;

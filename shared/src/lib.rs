@@ -10,6 +10,7 @@
 //! - [`TwoLink`]: the paper's planar 2-link arm with point masses at the link ends.
 //! - [`Measurement`]: what the sensors report at one sample.
 #![no_std]
+#![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 mod arm;

@@ -25,7 +25,7 @@ impl Real for f64 {
     }
     #[inline]
     fn sincos(self) -> (Self, Self) {
-        (libm::sin(self), libm::cos(self))
+        libm::sincos(self)
     }
 }
 
@@ -40,6 +40,6 @@ impl Real for f32 {
     }
     #[inline]
     fn sincos(self) -> (Self, Self) {
-        (libm::sinf(self), libm::cosf(self))
+        libm::sincosf(self)
     }
 }

@@ -1,0 +1,209 @@
+//! The controller's guards: singular Jacobians, non-finite inputs, torque limits.
+use armloop_controller::{
+    ComputedTorque, Controller, ControllerState, Flags, Gains, GuardedInverse, JacobianModel, Law,
+    PaperLaw, StepError, Trajectory,
+};
+use armloop_shared::{Measurement, SVector, SerialArm, TwoLink};
+
+type V2 = SVector<f64, 2>;
+/// Makes one field of a measurement non-finite.
+type Spoil = fn(&mut Measurement<f64, 2, 2>);
+
+fn measurement(arm: &TwoLink<f64>, q: V2, qd: V2) -> Measurement<f64, 2, 2> {
+    let mut m = Measurement::zeros();
+    m.q = q;
+    m.qd = qd;
+    m.x = arm.forward_kinematics(&q);
+    m.xd = arm.jacobian(&q) * qd;
+    m
+}
+
+fn laws() -> [Law<f64>; 2] {
+    [
+        Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
+        Law::ComputedTorque(ComputedTorque),
+    ]
+}
+
+#[test]
+fn singular_configuration_gives_a_finite_flagged_torque() {
+    let arm = TwoLink::paper();
+    for law in laws() {
+        let c = Controller::new(
+            arm,
+            JacobianModel::Scalar { k: 0.6 },
+            law,
+            Gains::uniform(100.0, 20.0),
+        );
+        for q2 in [0.0, 1e-9, std::f64::consts::PI, -1e-3] {
+            let mut s = ControllerState::new();
+            let m = measurement(&arm, V2::new(0.4, q2), V2::new(0.2, -0.1));
+            // A reference 0.1 m away, so the law asks for a real correction through Ĵ⁻¹.
+            let r = Trajectory::Hold {
+                point: m.x + V2::new(0.0, -0.1),
+            }
+            .sample(0.0);
+            let cmd = c.step(&mut s, &m, &r);
+            assert!(
+                cmd.tau.iter().all(|t| t.is_finite()),
+                "q2 = {q2}: {:?}",
+                cmd.tau
+            );
+            assert!(
+                cmd.flags.contains(Flags::SINGULAR),
+                "q2 = {q2}: not flagged"
+            );
+            assert!(cmd.error.is_none());
+            assert!(
+                cmd.tau.amax() < 1e5,
+                "q2 = {q2}: torque {:?} is not bounded",
+                cmd.tau
+            );
+            assert_eq!(s.singular_steps, 1);
+        }
+    }
+}
+
+#[test]
+fn damped_inverse_joins_the_exact_inverse_at_the_switch() {
+    let inv = GuardedInverse::<f64>::default();
+    let arm = TwoLink::paper();
+    let r = V2::new(0.3, -0.2);
+    // det J = 5 sin q2: pick q2 just above and just below the switch at det = det_min.
+    let q2s = (inv.det_min / 5.0).asin();
+    let above = arm.jacobian(&V2::new(0.2, q2s * 1.0001));
+    let below = arm.jacobian(&V2::new(0.2, q2s * 0.9999));
+    let (ya, sa) = inv.solve(&above, &r);
+    let (yb, sb) = inv.solve(&below, &r);
+    assert!(!sa && sb);
+    let rel = (ya - yb).norm() / ya.norm();
+    assert!(rel < 1e-2, "jump of {rel} at the switch");
+    // Far from the switch the damped and exact answers differ, so the test above has teeth.
+    let far = arm.jacobian(&V2::new(0.2, q2s * 0.2));
+    let exact = far.try_inverse().unwrap() * r;
+    assert!((inv.solve(&far, &r).0 - exact).norm() > 0.1 * exact.norm());
+}
+
+#[test]
+fn exact_solve_matches_the_matrix_inverse() {
+    let inv = GuardedInverse::<f64>::default();
+    let arm = TwoLink::paper();
+    for q2 in [0.3, 1.0, 2.0, -1.5] {
+        let j = arm.jacobian(&V2::new(-0.7, q2));
+        let r = V2::new(1.5, -2.5);
+        let (y, singular) = inv.solve(&j, &r);
+        assert!(!singular);
+        assert!((y - j.try_inverse().unwrap() * r).amax() < 1e-12);
+    }
+}
+
+#[test]
+fn non_finite_inputs_give_gravity_compensation_and_an_error() {
+    let arm = TwoLink::paper();
+    let q = V2::new(0.4, 1.1);
+    for law in laws() {
+        let c = Controller::new(
+            arm,
+            JacobianModel::Scalar { k: 0.6 },
+            law,
+            Gains::uniform(100.0, 20.0),
+        );
+        let good = measurement(&arm, q, V2::new(0.1, 0.1));
+        let r = Trajectory::Hold { point: good.x }.sample(0.0);
+        let cases: [(&str, Spoil); 4] = [
+            ("qd", |m| m.qd[0] = f64::NAN),
+            ("qdd", |m| m.qdd[1] = f64::INFINITY),
+            ("x", |m| m.x[0] = f64::NEG_INFINITY),
+            ("xdd", |m| m.xdd[1] = f64::NAN),
+        ];
+        for (field, spoil) in cases {
+            let mut m = good;
+            spoil(&mut m);
+            let mut s = ControllerState::new();
+            let cmd = c.step(&mut s, &m, &r);
+            assert_eq!(cmd.error, Some(StepError::NonFiniteInput(field)));
+            assert!(cmd
+                .flags
+                .contains(Flags::NON_FINITE_INPUT | Flags::FALLBACK));
+            assert!((cmd.tau - arm.gravity(&q)).amax() < 1e-12, "{field}");
+            assert_eq!(s.fallback_steps, 1);
+        }
+        let mut m = good;
+        m.q[1] = f64::NAN;
+        let cmd = c.step(&mut ControllerState::new(), &m, &r);
+        assert_eq!(cmd.error, Some(StepError::NonFiniteInput("q")));
+        assert_eq!(
+            cmd.tau,
+            V2::zeros(),
+            "no gravity model without q: zero torque"
+        );
+        let mut bad_ref = r;
+        bad_ref.xdd[0] = f64::NAN;
+        let cmd = c.step(&mut ControllerState::new(), &good, &bad_ref);
+        assert_eq!(cmd.error, Some(StepError::NonFiniteInput("xd_ddot_ref")));
+        assert!(cmd.error.unwrap().code() != 0);
+    }
+}
+
+#[test]
+fn torque_limits_clip_and_flag() {
+    let arm = TwoLink::paper();
+    let mut c = Controller::new(
+        arm,
+        JacobianModel::Exact,
+        Law::ComputedTorque(ComputedTorque),
+        Gains::uniform(100.0, 20.0),
+    );
+    c.torque_limit = Some(V2::new(50.0, 20.0));
+    assert!(c.validate().is_ok());
+    let m = measurement(&arm, V2::new(0.4, 1.1), V2::zeros());
+    let r = Trajectory::Hold {
+        point: m.x + V2::new(1.0, 1.0),
+    }
+    .sample(0.0);
+    let mut s = ControllerState::new();
+    let cmd = c.step(&mut s, &m, &r);
+    assert!(cmd.flags.contains(Flags::SATURATED));
+    assert!(cmd.tau[0].abs() <= 50.0 && cmd.tau[1].abs() <= 20.0);
+    assert!(cmd.tau[0].abs() == 50.0 || cmd.tau[1].abs() == 20.0);
+    c.torque_limit = Some(V2::new(-1.0, 20.0));
+    assert_eq!(c.validate().unwrap_err().field, "torque_limit");
+}
+
+#[test]
+fn configuration_errors_name_their_field() {
+    let arm = TwoLink::paper();
+    let mut c = Controller::new(
+        arm,
+        JacobianModel::Scalar { k: 1.0 },
+        laws()[0],
+        Gains::uniform(1.0, 1.0),
+    );
+    assert_eq!(c.validate().unwrap_err().field, "k");
+    c.jacobian = JacobianModel::Scalar { k: 0.5 };
+    c.gains.kv[1] = -1.0;
+    assert_eq!(c.validate().unwrap_err().field, "kv");
+    c.gains.kv[1] = 1.0;
+    c.inverse.damping = 0.0;
+    assert_eq!(c.validate().unwrap_err().field, "damping");
+    c.inverse.damping = 0.5;
+    c.law = Law::Paper(PaperLaw { relaxation: 2.5 });
+    assert_eq!(c.validate().unwrap_err().field, "relaxation");
+    c.law = Law::Paper(PaperLaw::literal());
+    assert!(c.validate().is_ok());
+}
+
+#[test]
+fn loop_gain_boundary_matches_the_analysis() {
+    // g = λ / (1 − k); stable iff |1 − g| < 1, i.e. k < 1 − λ/2.
+    let literal = PaperLaw::<f64>::literal();
+    assert!(literal.is_stable_for(0.4) && literal.is_stable_for(0.49));
+    assert!(
+        !literal.is_stable_for(0.5) && !literal.is_stable_for(0.6) && !literal.is_stable_for(0.8)
+    );
+    let relaxed = PaperLaw::<f64>::from_k_max(0.9).unwrap();
+    for k in [0.0, 0.3, 0.6, 0.8, 0.9] {
+        assert!(relaxed.is_stable_for(k), "k = {k}");
+        assert!(relaxed.loop_gain(k) <= 1.0 + 1e-12);
+    }
+}

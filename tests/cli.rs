@@ -1,0 +1,207 @@
+//! The `armloop sim` command end to end: outputs, and one clear line for each kind of bad file.
+use std::path::Path;
+use std::process::Command;
+
+fn armloop(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_armloop"))
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const GOOD: &str = r#"
+name = "cli"
+duration = 1.5
+[jacobian_error]
+kind = "scalar"
+k = 0.6
+[controller]
+law = "paper"
+kp = [100.0, 100.0]
+kv = [20.0, 20.0]
+[trajectory]
+kind = "quintic"
+from = [0.0, 5.0]
+to = [1.0, 4.8]
+duration = 1.0
+[start]
+offset = [0.1, 0.0]
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+#[test]
+fn sim_writes_csv_summary_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "good.toml", GOOD);
+    let out = dir.path().join("out");
+    let (code, stdout, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("cli: ok"), "{stdout}");
+
+    let mut rdr = csv::Reader::from_path(out.join("log.csv")).unwrap();
+    let headers = rdr.headers().unwrap().clone();
+    for h in [
+        "t", "q1", "qdd2", "x1", "xdd2", "xref1", "e1", "e_norm", "tau1", "flags",
+    ] {
+        assert!(headers.iter().any(|x| x == h), "missing column {h}");
+    }
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 1500, "one row per 1 ms tick");
+    for r in &rows {
+        for f in r.iter() {
+            let v: f64 = f.parse().expect("numeric");
+            assert!(v.is_finite());
+        }
+    }
+
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "ok");
+    assert!((s["norm"]["initial"].as_f64().unwrap() - 0.1).abs() < 1e-9);
+    assert!(s["norm"]["settling_time"].as_f64().unwrap() > 0.0);
+    assert!(s["max_abs_tau"][0].as_f64().unwrap() > 0.0);
+
+    let svg = std::fs::read_to_string(out.join("error.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("polyline") && svg.contains("|e|"));
+}
+
+#[test]
+fn a_diverging_run_reports_where_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = GOOD.replace("law = \"paper\"", "law = \"paper\"\nliteral = true");
+    let sc = write(dir.path(), "div.toml", &text);
+    let out = dir.path().join("out");
+    let (code, stdout, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("diverged at t = "), "{stdout}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["ok"], false);
+    assert!(s["status"]
+        .as_str()
+        .unwrap()
+        .starts_with("diverged at t = "));
+}
+
+#[test]
+fn paper_table_covers_every_case_law_and_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, stdout, stderr) =
+        armloop(&["sim", "--paper", "--out", dir.path().to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let md = std::fs::read_to_string(dir.path().join("paper.md")).unwrap();
+    assert!(md.contains("as printed") && md.contains("swapped"));
+    // 2 readings × 5 cases, each row with 4 laws.
+    let rows: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| case"))
+        .collect();
+    assert_eq!(rows.len(), 10, "{stdout}");
+    // The literal law diverges in every case (k ≥ 0.6 > 0.5); the relaxed one in none.
+    assert!(rows
+        .iter()
+        .all(|r| r.trim_end().ends_with("s |") && r.contains("**diverged**")));
+    let json: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("paper.json")).unwrap())
+            .unwrap();
+    assert_eq!(json.len(), 40);
+    let diverged = json.iter().filter(|s| s["ok"] == false).count();
+    assert_eq!(diverged, 10, "only the literal law diverges");
+}
+
+/// Each bad file: exit code 2 and a single line on stderr that names the field.
+#[test]
+fn bad_scenario_files_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "unknown field",
+            GOOD.replace("kp = [", "kpp = 1\nkp = ["),
+            "kpp",
+        ),
+        (
+            "missing field",
+            GOOD.replace("kv = [20.0, 20.0]\n", ""),
+            "kv",
+        ),
+        (
+            "k outside [0, 1)",
+            GOOD.replace("k = 0.6", "k = 1.2"),
+            "jacobian_error.k",
+        ),
+        (
+            "negative gain",
+            GOOD.replace("kp = [100.0, 100.0]", "kp = [100.0, -3.0]"),
+            "controller.kp",
+        ),
+        (
+            "unreachable path",
+            GOOD.replace("to = [1.0, 4.8]", "to = [0.0, 6.5]"),
+            "trajectory",
+        ),
+        (
+            "path inside the inner edge",
+            GOOD.replace("to = [1.0, 4.8]", "to = [0.0, 4.05]"),
+            "trajectory",
+        ),
+        (
+            "unknown law",
+            GOOD.replace("law = \"paper\"", "law = \"pid\""),
+            "controller.law",
+        ),
+        (
+            "wrong type",
+            GOOD.replace("duration = 1.5", "duration = \"long\""),
+            "duration",
+        ),
+        (
+            "unknown trajectory field",
+            GOOD.replace("duration = 1.0", "duration = 1.0\nspeed = 2"),
+            "speed",
+        ),
+        (
+            "relaxation out of range",
+            GOOD.replace("law = \"paper\"", "law = \"paper\"\nrelaxation = 2.5"),
+            "controller.relaxation",
+        ),
+        (
+            "bad TOML",
+            GOOD.replace("[controller]", "[controller"),
+            "line",
+        ),
+        (
+            "start out of reach",
+            GOOD.replace("offset = [0.1, 0.0]", "offset = [0.0, 2.0]"),
+            "start.offset",
+        ),
+    ];
+    for (what, text, field) in cases {
+        let sc = write(dir.path(), "bad.toml", &text);
+        let (code, _, stderr) =
+            armloop(&["sim", &sc, "--out", dir.path().join("o").to_str().unwrap()]);
+        assert_eq!(code, 2, "{what}: exit code {code}, stderr {stderr}");
+        assert_eq!(
+            stderr.trim_end().lines().count(),
+            1,
+            "{what}: not one line: {stderr}"
+        );
+        assert!(
+            stderr.contains(field),
+            "{what}: `{field}` not named in: {stderr}"
+        );
+        assert!(stderr.starts_with("error: "), "{what}: {stderr}");
+    }
+    let (code, _, stderr) = armloop(&["sim", "/nonexistent/x.toml"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("cannot read"));
+}
