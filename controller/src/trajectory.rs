@@ -35,7 +35,7 @@ impl<T: Real, const D: usize> Reference<T, D> {
 /// use armloop_shared::SVector;
 /// let t = Trajectory::Quintic {
 ///     from: SVector::<f64, 2>::new(0.0, 5.0),
-///     to: SVector::new(1.0, 5.0),
+///     to: SVector::<f64, 2>::new(1.0, 5.0),
 ///     duration: 2.0,
 /// };
 /// let mid = t.sample(1.0);
