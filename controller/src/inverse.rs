@@ -79,6 +79,17 @@ fn eliminate<T: Real, const N: usize>(
     j: &SMatrix<T, N, N>,
     r: &SVector<T, N>,
 ) -> (SVector<T, N>, T) {
+    if N == 2 {
+        // Cramer's rule: the common planar case, branch-free.
+        let (a, b, c, d) = (j[(0, 0)], j[(0, 1)], j[(1, 0)], j[(1, 1)]);
+        let det = a * d - b * c;
+        let mut y = SVector::zeros();
+        if det != T::zero() {
+            y[0] = (d * r[0] - b * r[1]) / det;
+            y[1] = (a * r[1] - c * r[0]) / det;
+        }
+        return (y, det);
+    }
     let mut a = *j;
     let mut b = *r;
     let mut det = T::one();

@@ -207,3 +207,30 @@ fn loop_gain_boundary_matches_the_analysis() {
         assert!(relaxed.loop_gain(k) <= 1.0 + 1e-12);
     }
 }
+
+#[test]
+fn generic_elimination_solves_larger_systems() {
+    // N = 2 takes Cramer's rule; N = 3 and 4 take the pivoting elimination.
+    let inv = GuardedInverse::<f64> {
+        det_min: 1e-6,
+        damping: 0.1,
+    };
+    let j3 =
+        armloop_shared::SMatrix::<f64, 3, 3>::new(0.0, 2.0, 1.0, 1.0, -1.0, 0.5, 3.0, 0.2, -2.0);
+    let r3 = SVector::<f64, 3>::new(1.0, -2.0, 0.5);
+    let (y, singular) = inv.solve(&j3, &r3);
+    assert!(!singular);
+    assert!((j3 * y - r3).amax() < 1e-12, "residual {:?}", j3 * y - r3);
+    let mut j4 = armloop_shared::SMatrix::<f64, 4, 4>::identity() * 2.0;
+    j4[(0, 3)] = 1.0;
+    j4[(3, 0)] = -1.0;
+    let r4 = SVector::<f64, 4>::new(1.0, 2.0, 3.0, 4.0);
+    let (y, singular) = inv.solve(&j4, &r4);
+    assert!(!singular && (j4 * y - r4).amax() < 1e-12);
+    // A rank-deficient 3×3 takes the damped branch and stays finite.
+    let mut sing = j3;
+    let row0 = sing.row(0).into_owned();
+    sing.set_row(2, &row0);
+    let (y, singular) = inv.solve(&sing, &r3);
+    assert!(singular && y.iter().all(|v| v.is_finite()));
+}
