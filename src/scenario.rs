@@ -190,10 +190,10 @@ pub struct ControllerSpec {
     pub literal: bool,
     /// An explicit λ in (0, 2), instead of one derived from k_max.
     pub relaxation: Option<f64>,
-    /// |det Ĵ| below which the damped inverse is used, m².
-    #[serde(default = "default_det_min")]
-    pub det_min: f64,
-    /// Damping of the damped inverse at det Ĵ = 0, m.
+    /// Hadamard ratio |det Ĵ| / ∏‖ĵᵢ‖ below which the damped inverse is used, in (0, 1).
+    #[serde(default = "default_ratio_min")]
+    pub singular_ratio: f64,
+    /// Damping of the damped inverse at a singularity, relative to Ĵ's RMS column norm.
     #[serde(default = "default_damping")]
     pub damping: f64,
     /// Per-joint torque limits, N·m.
@@ -205,11 +205,11 @@ pub struct ControllerSpec {
 fn default_k_max() -> f64 {
     0.9
 }
-fn default_det_min() -> f64 {
-    0.25
+fn default_ratio_min() -> f64 {
+    0.05
 }
 fn default_damping() -> f64 {
-    0.5
+    0.1
 }
 
 /// The reference path.
@@ -457,7 +457,12 @@ impl Scenario {
                 ));
             }
         }
-        pos("controller.det_min", c.det_min)?;
+        if !(c.singular_ratio > 0.0 && c.singular_ratio < 1.0) {
+            return Err(err(
+                "controller.singular_ratio",
+                format!("must be in (0, 1), got {}", c.singular_ratio),
+            ));
+        }
         pos("controller.damping", c.damping)?;
         if let Some(t) = c.torque_limit {
             pos("controller.torque_limit", t[0])?;
@@ -675,7 +680,7 @@ impl Scenario {
                 kv: v(c.kv),
             },
             inverse: GuardedInverse {
-                det_min: T::lit(c.det_min),
+                ratio_min: T::lit(c.singular_ratio),
                 damping: T::lit(c.damping),
             },
             torque_limit: c.torque_limit.map(v),

@@ -117,6 +117,11 @@ fn paper_table_covers_every_case_law_and_reading() {
     assert_eq!(json.len(), 40);
     let diverged = json.iter().filter(|s| s["ok"] == false).count();
     assert_eq!(diverged, 10, "only the literal law diverges");
+    // The circle stays far from q2 = 0 or π, and Ĵ = 0.2 J is no nearer a singularity than J:
+    // no tick may have used the damped inverse.
+    for s in &json {
+        assert_eq!(s["flagged_ticks"]["singular"], 0, "{}", s["name"]);
+    }
 }
 
 /// Each bad file: exit code 2 and a single line on stderr that names the field.

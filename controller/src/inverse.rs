@@ -4,37 +4,49 @@ use armloop_shared::{Real, SMatrix, SVector};
 
 /// Solves Ĵ y = r, switching to a damped least-squares inverse near a singularity.
 ///
-/// Away from a singularity (|det Ĵ| ≥ `det_min`) it is the exact solve. Below, it is
-/// y = Ĵᵀ (Ĵ Ĵᵀ + μ² I)⁻¹ r with μ² = `damping`² (1 − |det Ĵ| / `det_min`)² (Nakamura and
-/// Hanafusa's schedule), so the damping grows from zero at the switch (no jump in the command) to `damping`² at det Ĵ = 0, where the
-/// result stays finite.
+/// Nearness to a singularity is measured by the Hadamard ratio
+/// h = |det Ĵ| / ∏ᵢ ‖ĵᵢ‖ ∈ [0, 1] (ĵᵢ the columns): dimensionless and unchanged when Ĵ is
+/// scaled, so the paper's Ĵ = (1 − k) J is judged by its shape, not by k. For the planar 2-link
+/// arm h = l1 |sin q2| / |X|. Away from a singularity (h ≥ `ratio_min`) the solve is exact.
+/// Below, y = Ĵᵀ (Ĵ Ĵᵀ + μ² I)⁻¹ r with μ = `damping` · s · (1 − h / `ratio_min`), s the RMS
+/// column norm of Ĵ (Nakamura and Hanafusa's schedule, made scale-free): the damping grows
+/// from zero at the switch (no jump in the command) to `damping` · s at h = 0, where the result
+/// stays finite.
+///
+/// ```
+/// use armloop_controller::GuardedInverse;
+/// use armloop_shared::{SMatrix, SVector};
+/// let inv = GuardedInverse::<f64>::default();
+/// let singular = SMatrix::<f64, 2, 2>::new(1.0, 2.0, 2.0, 4.0);
+/// let (y, damped) = inv.solve(&singular, &SVector::<f64, 2>::new(1.0, 0.0));
+/// assert!(damped && y.iter().all(|v| v.is_finite()));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuardedInverse<T: Real> {
-    /// |det Ĵ| below which the damped inverse is used, in the Jacobian's units (m² for a planar
-    /// arm).
-    pub det_min: T,
-    /// The damping μ at det Ĵ = 0, in the Jacobian's units (m).
+    /// Hadamard ratio below which the damped inverse is used, in (0, 1).
+    pub ratio_min: T,
+    /// The damping at h = 0, relative to the RMS column norm of Ĵ.
     pub damping: T,
 }
 
 impl<T: Real> Default for GuardedInverse<T> {
-    /// `det_min` = 0.25 m², `damping` = 0.5 m: for the paper's arm (det J = 5 sin q2 m²) the
-    /// damped inverse takes over within about 3° of q2 = 0 or π.
+    /// `ratio_min` = 0.05, `damping` = 0.1: for the paper's arm at |X| = 5 m the damped inverse
+    /// takes over within about 14° of q2 = 0 or π.
     fn default() -> Self {
         Self {
-            det_min: T::lit(0.25),
-            damping: T::lit(0.5),
+            ratio_min: T::lit(0.05),
+            damping: T::lit(0.1),
         }
     }
 }
 
 impl<T: Real> GuardedInverse<T> {
-    /// Both values must be finite and positive.
+    /// `ratio_min` must be in (0, 1), `damping` finite and > 0.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(self.det_min.is_finite() && self.det_min > T::zero()) {
+        if !(self.ratio_min > T::zero() && self.ratio_min < T::one()) {
             return Err(ConfigError {
-                field: "det_min",
-                reason: "must be finite and > 0",
+                field: "ratio_min",
+                reason: "must be in (0, 1)",
             });
         }
         if !(self.damping.is_finite() && self.damping > T::zero()) {
@@ -46,6 +58,25 @@ impl<T: Real> GuardedInverse<T> {
         Ok(())
     }
 
+    /// The Hadamard ratio h = |det J| / ∏ ‖jᵢ‖ (0 for a zero column).
+    pub fn ratio<const N: usize>(j: &SMatrix<T, N, N>) -> T {
+        let (_, det) = eliminate(j, &SVector::zeros());
+        Self::ratio_of(j, det)
+    }
+
+    #[inline]
+    fn ratio_of<const N: usize>(j: &SMatrix<T, N, N>, det: T) -> T {
+        let mut prod = T::one();
+        for c in j.column_iter() {
+            prod *= c.norm();
+        }
+        if prod > T::zero() {
+            (det / prod).abs()
+        } else {
+            T::zero()
+        }
+    }
+
     /// y with Ĵ y ≈ r, and whether the damped inverse was used.
     #[inline]
     pub fn solve<const N: usize>(
@@ -54,12 +85,13 @@ impl<T: Real> GuardedInverse<T> {
         r: &SVector<T, N>,
     ) -> (SVector<T, N>, bool) {
         let (y, det) = eliminate(j, r);
-        let det = det.abs();
-        if det >= self.det_min && y.iter().all(|v| v.is_finite()) {
+        let h = Self::ratio_of(j, det);
+        if h >= self.ratio_min && y.iter().all(|v| v.is_finite()) {
             return (y, false);
         }
-        let ratio = (det / self.det_min).min(T::one());
-        let mu2 = self.damping * self.damping * (T::one() - ratio) * (T::one() - ratio);
+        let fade = T::one() - (h / self.ratio_min).min(T::one());
+        let s2 = j.norm_squared() / T::lit(N as f64);
+        let mu2 = self.damping * self.damping * s2 * fade * fade;
         let jt = j.transpose();
         let a = j * jt + SMatrix::<T, N, N>::identity() * mu2;
         match a.cholesky() {

@@ -69,26 +69,46 @@ fn damped_inverse_joins_the_exact_inverse_at_the_switch() {
     let inv = GuardedInverse::<f64>::default();
     let arm = TwoLink::paper();
     let r = V2::new(0.3, -0.2);
-    // det J = 5 sin q2: pick q2 just above and just below the switch at det = det_min.
-    let q2s = (inv.det_min / 5.0).asin();
-    let above = arm.jacobian(&V2::new(0.2, q2s * 1.0001));
-    let below = arm.jacobian(&V2::new(0.2, q2s * 0.9999));
-    let (ya, sa) = inv.solve(&above, &r);
-    let (yb, sb) = inv.solve(&below, &r);
+    let j = |q2: f64| arm.jacobian(&V2::new(0.2, q2));
+    // Bisect for the q2 where the Hadamard ratio crosses ratio_min.
+    let (mut lo, mut hi) = (1e-6, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if GuardedInverse::ratio(&j(mid)) < inv.ratio_min {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let (ya, sa) = inv.solve(&j(hi * 1.0001), &r);
+    let (yb, sb) = inv.solve(&j(lo * 0.9999), &r);
     assert!(!sa && sb);
     let rel = (ya - yb).norm() / ya.norm();
-    assert!(rel < 1e-2, "jump of {rel} at the switch");
+    assert!(rel < 1e-3, "jump of {rel} at the switch");
     // Far from the switch the damped and exact answers differ, so the test above has teeth.
-    let far = arm.jacobian(&V2::new(0.2, q2s * 0.2));
+    let far = j(lo * 0.2);
     let exact = far.try_inverse().unwrap() * r;
     assert!((inv.solve(&far, &r).0 - exact).norm() > 0.1 * exact.norm());
+}
+
+#[test]
+fn the_singularity_test_does_not_depend_on_the_scale_of_j_hat() {
+    // The paper's Ĵ = (1 − k) J is no nearer a singularity than J: k = 0.8 must not damp.
+    let inv = GuardedInverse::<f64>::default();
+    let j = TwoLink::paper().jacobian(&V2::new(0.3, 1.6));
+    let r = V2::new(1.0, 1.0);
+    for s in [1.0, 0.2, 1e-3, 1e3] {
+        let (y, singular) = inv.solve(&(j * s), &r);
+        assert!(!singular, "scale {s} judged singular");
+        assert!(((j * s) * y - r).amax() < 1e-9);
+    }
 }
 
 #[test]
 fn exact_solve_matches_the_matrix_inverse() {
     let inv = GuardedInverse::<f64>::default();
     let arm = TwoLink::paper();
-    for q2 in [0.3, 1.0, 2.0, -1.5] {
+    for q2 in [0.6, 1.0, 2.0, -1.5] {
         let j = arm.jacobian(&V2::new(-0.7, q2));
         let r = V2::new(1.5, -2.5);
         let (y, singular) = inv.solve(&j, &r);
@@ -186,7 +206,10 @@ fn configuration_errors_name_their_field() {
     c.gains.kv[1] = 1.0;
     c.inverse.damping = 0.0;
     assert_eq!(c.validate().unwrap_err().field, "damping");
-    c.inverse.damping = 0.5;
+    c.inverse.damping = 0.1;
+    c.inverse.ratio_min = 1.0;
+    assert_eq!(c.validate().unwrap_err().field, "ratio_min");
+    c.inverse.ratio_min = 0.05;
     c.law = Law::Paper(PaperLaw { relaxation: 2.5 });
     assert_eq!(c.validate().unwrap_err().field, "relaxation");
     c.law = Law::Paper(PaperLaw::literal());
@@ -212,7 +235,7 @@ fn loop_gain_boundary_matches_the_analysis() {
 fn generic_elimination_solves_larger_systems() {
     // N = 2 takes Cramer's rule; N = 3 and 4 take the pivoting elimination.
     let inv = GuardedInverse::<f64> {
-        det_min: 1e-6,
+        ratio_min: 1e-3,
         damping: 0.1,
     };
     let j3 =
