@@ -9,11 +9,12 @@
 #![deny(missing_docs)]
 
 pub mod closed_loop;
-pub mod integrator;
+pub mod divergence;
 pub mod plant;
 pub mod sensor;
 
 pub use closed_loop::{run, RunResult, Status, TickOutput, TickRecord};
-pub use integrator::{rk4_step, Divergence, JointState};
+pub use armloop_shared::{rk4_step, JointState};
+pub use divergence::Divergence;
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Noise, Sensor};

@@ -9,16 +9,20 @@
 //!   kinematics X(q), Jacobian J(q), J̇(q, q̇) q̇, mass matrix M(q) and bias h(q, q̇) = V + G + F.
 //! - [`TwoLink`]: the paper's planar 2-link arm with point masses at the link ends.
 //! - [`Measurement`]: what the sensors report at one sample.
+//! - [`rk4_step`]: one fixed RK4 step of the dynamics under constant torque (the plant's
+//!   integrator, shared so that a firmware self-test can step the arm too).
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 mod arm;
+mod integrator;
 mod measurement;
 mod real;
 mod two_link;
 
 pub use arm::{ArmTerms, SerialArm};
+pub use integrator::{rk4_step, JointState};
 pub use measurement::Measurement;
 pub use real::Real;
 pub use two_link::{Elbow, JointFriction, TwoLink};

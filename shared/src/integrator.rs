@@ -1,5 +1,6 @@
 //! Fixed-step fourth-order Runge–Kutta on (q, q̇).
-use armloop_shared::{Real, SVector, SerialArm};
+use crate::{Real, SerialArm};
+use nalgebra::SVector;
 
 /// Joint positions and velocities.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -8,27 +9,6 @@ pub struct JointState<T: Real, const N: usize> {
     pub q: SVector<T, N>,
     /// q̇, rad/s.
     pub qd: SVector<T, N>,
-}
-
-/// Why the simulation stopped: the state blew up.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Divergence {
-    /// Simulated time at which it was detected, s.
-    pub t: f64,
-    /// What was wrong.
-    pub reason: &'static str,
-    /// The offending value (NaN where the state itself was not finite).
-    pub value: f64,
-}
-
-impl core::fmt::Display for Divergence {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(
-            f,
-            "diverged at t = {:.3} s: {} ({:.4e})",
-            self.t, self.reason, self.value
-        )
-    }
 }
 
 /// One RK4 step of length `h` under constant torque `tau`. `None` when the mass matrix stops
