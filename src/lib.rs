@@ -4,6 +4,7 @@
 //! simulation, reports, and the paper's case table. See README for the architecture.
 #![deny(missing_docs)]
 
+pub mod golden;
 pub mod paper_cases;
 pub mod report;
 pub mod scenario;

@@ -28,6 +28,11 @@ enum Command {
         #[arg(long)]
         paper: bool,
     },
+    /// Write the firmware's golden vectors (host f32 controller inputs and outputs).
+    Golden {
+        /// The Rust source file to write.
+        out: PathBuf,
+    },
 }
 
 const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
@@ -35,6 +40,16 @@ const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Golden { out } => match std::fs::write(&out, armloop::golden::generate()) {
+            Ok(()) => {
+                println!("wrote {}", out.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {}: {e}", out.display());
+                ExitCode::from(1)
+            }
+        },
         Command::Sim {
             scenario,
             out,

@@ -20,4 +20,3 @@ impl core::fmt::Display for Divergence {
         )
     }
 }
-

@@ -13,8 +13,8 @@ pub mod divergence;
 pub mod plant;
 pub mod sensor;
 
-pub use closed_loop::{run, RunResult, Status, TickOutput, TickRecord};
 pub use armloop_shared::{rk4_step, JointState};
+pub use closed_loop::{run, RunResult, Status, TickOutput, TickRecord};
 pub use divergence::Divergence;
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Noise, Sensor};

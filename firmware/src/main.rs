@@ -1,0 +1,363 @@
+//! armloop-controller on an emulated Cortex-M4F (QEMU mps2-an386, semihosting).
+//!
+//! 1. Replays the golden vectors recorded on the host (`armloop golden`) through each law and
+//!    compares every torque with the host's f32 output.
+//! 2. Runs a short closed loop on the target: the arm model stepped in f32 by RK4.
+//! 3. Counts instructions per controller step with SysTick under `-icount shift=0`.
+//! 4. Measures the worst stack use of a step by painting the stack.
+//!
+//! Exits non-zero (semihosting EXIT_FAILURE) on any mismatch.
+#![no_std]
+#![no_main]
+
+use armloop_controller::{
+    ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
+    PaperLaw, Reference, Trajectory,
+};
+use armloop_shared::{rk4_step, JointState, Measurement, SVector, SerialArm, TwoLink};
+use cortex_m::peripheral::{syst::SystClkSource, SYST};
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hprintln};
+
+/// Host-recorded inputs and output of one tick, floats as IEEE-754 bits.
+struct Tick {
+    m: [u32; 13],
+    r: [u32; 6],
+    tau: [u32; 2],
+    flags: u16,
+}
+
+/// The controller configuration the vectors were recorded with.
+struct Config {
+    k: [u32; 1],
+    kp: [u32; 2],
+    kv: [u32; 2],
+    lambda: [u32; 1],
+    ratio_min: [u32; 1],
+    damping: [u32; 1],
+}
+
+include!("../golden/vectors.rs");
+
+/// Largest allowed difference between target and host torques, in units in the last place.
+/// The same f32 operations run on both (libm is pure Rust, and Rust never contracts a·b + c
+/// into a fused multiply-add on its own), so the expectation is 0; the check allows none.
+const MAX_ULP: u32 = 0;
+
+fn f(b: u32) -> f32 {
+    f32::from_bits(b)
+}
+
+fn v2(b: &[u32]) -> SVector<f32, 2> {
+    SVector::<f32, 2>::new(f(b[0]), f(b[1]))
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Paper,
+    Naive,
+    Exact,
+}
+
+fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2> {
+    let arm = TwoLink::<f32>::paper();
+    let (jacobian, law) = match kind {
+        Kind::Paper => (
+            JacobianModel::Scalar { k: f(c.k[0]) },
+            Law::Paper(PaperLaw {
+                relaxation: f(c.lambda[0]),
+            }),
+        ),
+        Kind::Naive => (
+            JacobianModel::Scalar { k: f(c.k[0]) },
+            Law::ComputedTorque(ComputedTorque),
+        ),
+        Kind::Exact => (JacobianModel::Exact, Law::ComputedTorque(ComputedTorque)),
+    };
+    let mut ctl = Controller::new(
+        arm,
+        jacobian,
+        law,
+        Gains {
+            kp: v2(&c.kp),
+            kv: v2(&c.kv),
+        },
+    );
+    ctl.inverse = GuardedInverse {
+        ratio_min: f(c.ratio_min[0]),
+        damping: f(c.damping[0]),
+    };
+    ctl
+}
+
+fn inputs(t: &Tick) -> (Measurement<f32, 2, 2>, Reference<f32, 2>) {
+    let m = &t.m;
+    (
+        Measurement {
+            t: f(m[0]),
+            q: v2(&m[1..3]),
+            qd: v2(&m[3..5]),
+            qdd: v2(&m[5..7]),
+            x: v2(&m[7..9]),
+            xd: v2(&m[9..11]),
+            xdd: v2(&m[11..13]),
+        },
+        Reference {
+            x: v2(&t.r[0..2]),
+            xd: v2(&t.r[2..4]),
+            xdd: v2(&t.r[4..6]),
+        },
+    )
+}
+
+fn ulp_diff(a: f32, b: f32) -> u32 {
+    let key = |x: f32| {
+        let i = x.to_bits() as i32;
+        if i < 0 {
+            i32::MIN - i
+        } else {
+            i
+        }
+    };
+    key(a).wrapping_sub(key(b)).unsigned_abs()
+}
+
+/// Replays one law's vectors; returns the worst ULP difference.
+fn replay(name: &str, c: &Config, kind: Kind, ticks: &[Tick]) -> u32 {
+    let ctl = controller(c, kind);
+    let mut state = ControllerState::new();
+    let mut worst = 0;
+    for (i, t) in ticks.iter().enumerate() {
+        let (m, r) = inputs(t);
+        let cmd = ctl.step(&mut state, &m, &r);
+        for j in 0..2 {
+            let d = ulp_diff(cmd.tau[j], f(t.tau[j]));
+            if d > worst {
+                worst = d;
+            }
+            if d > MAX_ULP {
+                hprintln!(
+                    "MISMATCH {} tick {} joint {}: target {} host {} ({} ulp)",
+                    name,
+                    i,
+                    j,
+                    cmd.tau[j],
+                    f(t.tau[j]),
+                    d
+                );
+            }
+        }
+        if cmd.flags.bits() != t.flags {
+            hprintln!(
+                "MISMATCH {} tick {}: flags {} vs host {}",
+                name,
+                i,
+                cmd.flags.bits(),
+                t.flags
+            );
+            worst = u32::MAX;
+        }
+    }
+    hprintln!(
+        "golden {}: {} ticks, worst difference {} ulp",
+        name,
+        ticks.len(),
+        worst
+    );
+    worst
+}
+
+/// SysTick ticks elapsed between two readings of the 24-bit down-counter.
+fn elapsed(start: u32, end: u32) -> u32 {
+    start.wrapping_sub(end) & 0x00ff_ffff
+}
+
+/// Instructions per SysTick tick, calibrated on a block of a known number of instructions.
+fn calibrate() -> u32 {
+    let start = SYST::get_current();
+    for _ in 0..1000 {
+        // SAFETY: 1000 `nop`s: no memory, register or flag effects.
+        unsafe {
+            core::arch::asm!(
+                ".rept 1000",
+                "nop",
+                ".endr",
+                options(nomem, nostack, preserves_flags)
+            )
+        };
+    }
+    let ticks = elapsed(start, SYST::get_current()).max(1);
+    // 10^6 nops plus ~3 instructions of loop overhead per 1000.
+    1_003_000 / ticks
+}
+
+/// Instructions per controller step, averaged over every golden tick repeated `reps` times.
+fn instructions_per_step(c: &Config, kind: Kind, ticks: &[Tick], per_tick: u32) -> u32 {
+    let ctl = controller(c, kind);
+    let mut state = ControllerState::new();
+    let prepared: [(Measurement<f32, 2, 2>, Reference<f32, 2>); 50] =
+        core::array::from_fn(|i| inputs(&ticks[i]));
+    let reps = 20u32;
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for (m, r) in prepared.iter() {
+            core::hint::black_box(ctl.step(
+                &mut state,
+                core::hint::black_box(m),
+                core::hint::black_box(r),
+            ));
+        }
+    }
+    let with_step = elapsed(start, SYST::get_current());
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for (m, r) in prepared.iter() {
+            core::hint::black_box((core::hint::black_box(m), core::hint::black_box(r)));
+        }
+    }
+    let empty = elapsed(start, SYST::get_current());
+    (with_step.saturating_sub(empty)) * per_tick / (reps * prepared.len() as u32)
+}
+
+const PAINT: u32 = 0xdead_beef;
+const PAINT_WORDS: usize = 4096;
+
+/// Paints the 16 KiB below the current stack pointer, runs `f`, and returns how many bytes
+/// below the starting stack pointer were overwritten.
+#[inline(never)]
+fn stack_use(f: impl FnOnce()) -> usize {
+    let sp = cortex_m::register::msp::read() as usize;
+    let base = (sp - 64) & !3;
+    for i in 0..PAINT_WORDS {
+        // SAFETY: the 16 KiB below the stack pointer are free stack (RAM is 4 MiB and the stack
+        // starts at its top), nothing else lives there, and volatile keeps the writes.
+        unsafe { core::ptr::write_volatile((base - 4 * (i + 1)) as *mut u32, PAINT) };
+    }
+    f();
+    let mut deepest = 0;
+    for i in 0..PAINT_WORDS {
+        // SAFETY: the same words as above, read back after `f` returned.
+        let w = unsafe { core::ptr::read_volatile((base - 4 * (i + 1)) as *const u32) };
+        if w != PAINT {
+            deepest = i + 1;
+        }
+    }
+    sp - (base - 4 * deepest)
+}
+
+/// A short closed loop on the target: the f32 arm stepped by RK4 under the paper law.
+fn closed_loop(c: &Config) -> (f32, f32) {
+    let arm = TwoLink::<f32>::paper();
+    let ctl = controller(c, Kind::Paper);
+    let traj = Trajectory::Circle {
+        center: SVector::<f32, 2>::new(0.0, 5.0),
+        u: SVector::<f32, 2>::new(1.0, 0.0),
+        v: SVector::<f32, 2>::new(0.0, 1.0),
+        radius: 0.5,
+        omega: 1.0,
+        phase: 0.0,
+    };
+    let x0 = traj.sample(0.0).x + SVector::<f32, 2>::new(0.3, -0.3);
+    let q0 = arm
+        .inverse_kinematics(&x0, armloop_shared::Elbow::Up)
+        .unwrap_or_default();
+    let mut s = JointState {
+        q: q0,
+        qd: SVector::zeros(),
+    };
+    let mut tau = SVector::<f32, 2>::zeros();
+    let mut state = ControllerState::new();
+    let (dt, sub) = (1e-3f32, 10);
+    let mut e0 = 0.0;
+    let mut e = 0.0;
+    for k in 0..1000 {
+        let t = k as f32 * dt;
+        let qdd = arm.forward_dynamics(&s.q, &s.qd, &tau).unwrap_or_default();
+        let (j, jdqd) = arm.kinematics(&s.q, &s.qd);
+        let m = Measurement {
+            t,
+            q: s.q,
+            qd: s.qd,
+            qdd,
+            x: arm.forward_kinematics(&s.q),
+            xd: j * s.qd,
+            xdd: j * qdd + jdqd,
+        };
+        let r = traj.sample(t);
+        e = (r.x - m.x).norm();
+        if k == 0 {
+            e0 = e;
+        }
+        tau = ctl.step(&mut state, &m, &r).tau;
+        for _ in 0..sub {
+            s = rk4_step(&arm, &s, &tau, dt / sub as f32).unwrap_or(s);
+        }
+    }
+    (e0, e)
+}
+
+#[entry]
+fn main() -> ! {
+    let Some(mut p) = cortex_m::Peripherals::take() else {
+        debug::exit(debug::EXIT_FAILURE);
+        loop {}
+    };
+    p.SYST.set_clock_source(SystClkSource::Core);
+    p.SYST.set_reload(0x00ff_ffff);
+    p.SYST.clear_current();
+    p.SYST.enable_counter();
+
+    let mut worst = 0;
+    worst = worst.max(replay("paper", &PAPER_CONFIG, Kind::Paper, &PAPER));
+    worst = worst.max(replay("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE));
+    worst = worst.max(replay("exact", &EXACT_CONFIG, Kind::Exact, &EXACT));
+
+    let (e0, e1) = closed_loop(&PAPER_CONFIG);
+    hprintln!(
+        "closed loop on target (paper law, k = 0.6, 1 s): |e| {} m -> {} m",
+        e0,
+        e1
+    );
+
+    let per_tick = calibrate();
+    hprintln!("calibration: {} instructions per SysTick tick", per_tick);
+    for (name, c, kind, ticks) in [
+        ("paper", &PAPER_CONFIG, Kind::Paper, &PAPER),
+        ("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE),
+        ("exact", &EXACT_CONFIG, Kind::Exact, &EXACT),
+    ] {
+        let n = instructions_per_step(c, kind, ticks, per_tick);
+        let ctl = controller(c, kind);
+        let (m, r) = inputs(&ticks[10]);
+        let stack = stack_use(|| {
+            let mut st = ControllerState::new();
+            core::hint::black_box(ctl.step(
+                &mut st,
+                core::hint::black_box(&m),
+                core::hint::black_box(&r),
+            ));
+        });
+        hprintln!(
+            "instructions per step {}: {} (stack {} bytes)",
+            name,
+            n,
+            stack
+        );
+    }
+
+    let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite();
+    hprintln!("{}", if ok { "FIRMWARE OK" } else { "FIRMWARE FAILED" });
+    debug::exit(if ok {
+        debug::EXIT_SUCCESS
+    } else {
+        debug::EXIT_FAILURE
+    });
+    loop {}
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo) -> ! {
+    hprintln!("panic: {}", info);
+    debug::exit(debug::EXIT_FAILURE);
+    loop {}
+}

@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Firmware builds of armloop-controller and the QEMU Cortex-M4 run.
+#
+# 1. Builds armloop-controller (with armloop-shared) in release, no std, no alloc, for
+#    thumbv7em-none-eabihf (Cortex-M4F/M7), thumbv6m-none-eabi (Cortex-M0) and
+#    riscv32imac-unknown-none-elf.
+# 2. Records golden vectors on the host (`armloop golden`), builds firmware/ for QEMU's
+#    mps2-an386, prints its section sizes and runs it: the image compares every torque with the
+#    host's, runs a closed loop on the target and counts instructions per step. A mismatch
+#    fails this script.
+#
+# Route: where `rustup target list --installed` has the targets, plain `cargo build --target`.
+# Otherwise (no internet for rustup) Debian's rustc-web with rust-web-src: RUSTC_BOOTSTRAP=1
+# cargo build -Zbuild-std=core, linked by the rustup toolchain's rust-lld.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi riscv32imac-unknown-none-elf)
+say() { echo "== firmware: $*"; }
+
+need_apt=()
+command -v qemu-system-arm >/dev/null || need_apt+=(qemu-system-arm)
+installed=$(rustup target list --installed 2>/dev/null || true)
+route=rustup
+for t in "${TARGETS[@]}"; do
+  grep -qx "$t" <<<"$installed" || route=build-std
+done
+if [ "$route" = build-std ]; then
+  [ -x /usr/bin/rustc ] || need_apt+=(rustc-web)
+  [ -d /usr/lib/rustlib/src/rust/library/core ] || need_apt+=(rust-web-src)
+fi
+if [ ${#need_apt[@]} -gt 0 ]; then
+  say "installing ${need_apt[*]} (apt-get)"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
+fi
+
+build=(cargo build --release)
+if [ "$route" = build-std ]; then
+  lld=$(ls "$HOME"/.rustup/toolchains/*/lib/rustlib/x86_64-unknown-linux-gnu/bin/rust-lld 2>/dev/null | head -n 1 || true)
+  [ -n "$lld" ] || lld=$(command -v ld.lld || command -v rust-lld || true)
+  [ -n "$lld" ] || { echo "no rust-lld or ld.lld found" >&2; exit 1; }
+  say "targets not installed in rustup: Debian rustc ($(/usr/bin/rustc --version)) with -Zbuild-std=core, linker $lld"
+  export RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1
+  export CARGO_TARGET_THUMBV7EM_NONE_EABIHF_LINKER="$lld"
+  build+=(-Zbuild-std=core)
+else
+  say "targets installed in rustup: plain cargo build --target"
+fi
+
+for t in "${TARGETS[@]}"; do
+  say "armloop-controller for $t"
+  "${build[@]}" -p armloop-controller --target "$t" --target-dir target/firmware
+done
+
+say "golden vectors from the host"
+(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs)
+
+say "QEMU image for mps2-an386"
+(cd firmware && "${build[@]}")
+elf=firmware/target/thumbv7em-none-eabihf/release/armloop-firmware
+readelf -SW "$elf" | python3 -c '
+import sys
+sizes = {}
+for line in sys.stdin:
+    f = line.replace("[ ", "[").split()
+    for i, w in enumerate(f):
+        if w in (".text", ".rodata", ".data", ".bss"):
+            sizes[w] = int(f[i + 4], 16)
+print("sizes (bytes): " + "  ".join(f"{k} {sizes.get(k, 0)}" for k in (".text", ".rodata", ".data", ".bss")))
+'
+
+say "running on qemu-system-arm -machine mps2-an386 -icount shift=0"
+timeout 300 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
+  -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf"
+say "ok"
