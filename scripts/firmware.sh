@@ -53,6 +53,7 @@ for t in "${TARGETS[@]}"; do
 done
 
 say "golden vectors from the host"
+mkdir -p firmware/golden
 (unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs)
 
 say "QEMU image for mps2-an386"

@@ -40,7 +40,11 @@ const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Golden { out } => match std::fs::write(&out, armloop::golden::generate()) {
+        Command::Golden { out } => match out
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .and_then(|()| std::fs::write(&out, armloop::golden::generate()))
+        {
             Ok(()) => {
                 println!("wrote {}", out.display());
                 ExitCode::SUCCESS

@@ -19,12 +19,14 @@ mod arm;
 mod integrator;
 mod measurement;
 mod real;
+mod trig;
 mod two_link;
 
 pub use arm::{ArmTerms, SerialArm};
 pub use integrator::{rk4_step, JointState};
 pub use measurement::Measurement;
 pub use real::Real;
+pub use trig::sincos_f32;
 pub use two_link::{Elbow, JointFriction, TwoLink};
 
 pub use nalgebra::{SMatrix, SVector};

@@ -4,7 +4,8 @@ use nalgebra::RealField;
 ///
 /// It is nalgebra's [`RealField`] (backed by `libm` in `no_std` builds) plus the few helpers the
 /// models need. The trigonometry goes through [`Real::sincos`] so that every model evaluates
-/// its angles through one place.
+/// its angles through one place: `libm::sincos` for f64, and for f32 the f32-only
+/// [`sincos_f32`](crate::sincos_f32), which a single-precision FPU runs in hardware.
 pub trait Real: RealField + Copy {
     /// Converts an `f64` constant (a literal, a parameter) to this scalar.
     fn lit(x: f64) -> Self;
@@ -40,6 +41,6 @@ impl Real for f32 {
     }
     #[inline]
     fn sincos(self) -> (Self, Self) {
-        libm::sincosf(self)
+        crate::trig::sincos_f32(self)
     }
 }
