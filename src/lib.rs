@@ -4,10 +4,14 @@
 //! simulation, reports, and the paper's case table. See README for the architecture.
 #![deny(missing_docs)]
 
+pub mod alloc_count;
 pub mod golden;
+pub mod ipc;
 pub mod paper_cases;
 pub mod report;
+pub mod rt;
 pub mod scenario;
 pub mod sim;
+pub mod timing;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -1,6 +1,41 @@
 //! The `armloop` command line.
+use armloop::ipc::controller_proc::{self, ControllerOptions, WaitStrategy};
+use armloop::ipc::launcher::{self, RunOptions};
+use armloop::ipc::plant_proc::{self, PlantOptions};
+use armloop::rt::RtOptions;
 use armloop::{paper_cases, report, sim, Scenario};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+
+#[global_allocator]
+static ALLOCATOR: armloop::alloc_count::Counting = armloop::alloc_count::Counting;
+
+/// Real-time settings of a loop process.
+#[derive(Args, Clone, Debug)]
+struct RtArgs {
+    /// SCHED_FIFO priority (1-99) for the loop thread.
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    fifo: Option<i32>,
+    /// Lock all pages in memory (mlockall).
+    #[arg(long)]
+    mlockall: bool,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Fail, instead of warning, when a real-time setting is not permitted.
+    #[arg(long)]
+    strict: bool,
+}
+
+impl RtArgs {
+    fn options(&self) -> RtOptions {
+        RtOptions {
+            fifo_priority: self.fifo,
+            mlockall: self.mlockall,
+            cpu: self.cpu,
+            strict: self.strict,
+        }
+    }
+}
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -28,6 +63,84 @@ enum Command {
         #[arg(long)]
         paper: bool,
     },
+    /// Run plant and controller as two processes over iceoryx2 and print the timing report.
+    Run {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output directory (default: out/<scenario name>-run).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Controller wait strategy.
+        #[arg(long, value_enum, default_value_t = WaitStrategy::Hybrid)]
+        wait: WaitStrategy,
+        /// SCHED_FIFO priority for both loops.
+        #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+        fifo: Option<i32>,
+        /// mlockall in both processes.
+        #[arg(long)]
+        mlockall: bool,
+        /// Do not pin the processes to CPUs.
+        #[arg(long)]
+        no_pin: bool,
+        /// Fail, instead of warning, when a real-time setting is not permitted.
+        #[arg(long)]
+        strict: bool,
+        /// Do not measure the kernel's floor beside the loop.
+        #[arg(long)]
+        no_floor: bool,
+    },
+    /// The plant process (started by `run`).
+    Plant {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Service prefix shared with the controller.
+        #[arg(long)]
+        service: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Seconds to wait for a controller to connect.
+        #[arg(long, default_value_t = 10.0)]
+        connect_timeout: f64,
+        #[command(flatten)]
+        rt: RtArgs,
+    },
+    /// The controller process (started by `run`).
+    Controller {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Service prefix shared with the plant.
+        #[arg(long)]
+        service: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Wait strategy.
+        #[arg(long, value_enum, default_value_t = WaitStrategy::Hybrid)]
+        wait: WaitStrategy,
+        /// Hybrid: wake this many µs before the expected sample.
+        #[arg(long, default_value_t = 150)]
+        guard_us: u64,
+        /// Exit when no state arrives for this many seconds.
+        #[arg(long, default_value_t = 1.0)]
+        plant_timeout: f64,
+        #[command(flatten)]
+        rt: RtArgs,
+    },
+    /// Measure the kernel's periodic wake-up lateness (like cyclictest).
+    Floor {
+        /// Period, µs.
+        #[arg(long, default_value_t = 1000)]
+        period_us: u64,
+        /// Duration, s.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// Report the share of wake-ups later than this, µs.
+        #[arg(long, default_value_t = 500)]
+        threshold_us: u64,
+        #[command(flatten)]
+        rt: RtArgs,
+    },
     /// Write the firmware's golden vectors (host f32 controller inputs and outputs).
     Golden {
         /// The Rust source file to write.
@@ -35,11 +148,142 @@ enum Command {
     },
 }
 
+/// Loads a scenario, printing the one-line error on failure.
+fn load(path: &Path) -> Option<Scenario> {
+    match Scenario::load(path) {
+        Ok(sc) => Some(sc),
+        Err(e) => {
+            eprintln!("error: {}: {e}", path.display());
+            None
+        }
+    }
+}
+
 const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            wait,
+            fifo,
+            mlockall,
+            no_pin,
+            strict,
+            no_floor,
+        } => {
+            let Some(sc) = load(&scenario) else {
+                return ExitCode::from(2);
+            };
+            let out = out.unwrap_or_else(|| launcher::default_out(&sc));
+            let opts = RunOptions {
+                wait,
+                fifo_priority: fifo,
+                mlockall,
+                pin: !no_pin,
+                strict,
+                floor: !no_floor,
+            };
+            match launcher::run(&scenario, &sc, &opts, &out) {
+                Ok(r) => {
+                    print!("{}", launcher::format_report(&r));
+                    println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg}}", out.display());
+                    if r.exit_codes == [0, 0] {
+                        ExitCode::SUCCESS
+                    } else {
+                        ExitCode::from(1)
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Plant {
+            scenario,
+            service,
+            out,
+            connect_timeout,
+            rt,
+        } => {
+            let Some(sc) = load(&scenario) else {
+                return ExitCode::from(2);
+            };
+            let opts = PlantOptions {
+                service,
+                rt: rt.options(),
+                connect_timeout,
+            };
+            match plant_proc::run(&sc, &opts, &out) {
+                Ok(r) => {
+                    println!(
+                        "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
+                        r.status, r.counts.ticks, r.counts.misses, r.counts.safe_stops, r.counts.rearms
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("plant: error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Controller {
+            scenario,
+            service,
+            out,
+            wait,
+            guard_us,
+            plant_timeout,
+            rt,
+        } => {
+            let Some(sc) = load(&scenario) else {
+                return ExitCode::from(2);
+            };
+            let opts = ControllerOptions {
+                service,
+                wait,
+                guard_us,
+                plant_timeout,
+                rt: rt.options(),
+            };
+            match controller_proc::run(&sc, &opts, &out) {
+                Ok(r) => {
+                    println!("controller: {} after {} steps", r.exit, r.steps);
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("controller: error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Floor {
+            period_us,
+            seconds,
+            threshold_us,
+            rt,
+        } => match launcher::floor(period_us * 1000, seconds, threshold_us * 1000, &rt.options()) {
+            Ok(f) => {
+                for w in &f.warnings {
+                    eprintln!("floor: {w}");
+                }
+                let p = &f.lateness;
+                println!(
+                    "floor at {:.0} µs for {seconds} s: {} wake-ups; lateness µs p50 {:.1} p90 {:.1} p99 {:.1} p99.9 {:.1} p99.99 {:.1} max {:.1}; {:.4} % over {} µs, {:.4} % over 1 ms",
+                    f.period_us, f.wakeups, p.p50, p.p90, p.p99, p.p99_9, p.p99_99, p.max,
+                    100.0 * f.over_threshold, threshold_us, 100.0 * f.over_1ms
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("floor: error: {e}");
+                ExitCode::from(1)
+            }
+        },
         Command::Golden { out } => match out
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)

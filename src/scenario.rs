@@ -43,6 +43,34 @@ pub struct Scenario {
     /// Sensor noise.
     #[serde(default)]
     pub noise: NoiseSpec,
+    /// Deadline policy of the two-process loop.
+    #[serde(default)]
+    pub realtime: RealtimeSpec,
+}
+
+/// Deadline policy of the two-process loop (`armloop run`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeSpec {
+    /// Deadline for the command after the state is published, as a fraction of the period.
+    pub deadline: f64,
+    /// Consecutive misses that put the plant in its safe stop (libfranka: 20).
+    pub max_consecutive_misses: u64,
+    /// On-time commands in a row that re-arm the loop after a safe stop.
+    pub rearm_ticks: u64,
+    /// Joint damping of the safe stop, N·m·s/rad (plus gravity compensation).
+    pub safe_stop_damping: [f64; 2],
+}
+
+impl Default for RealtimeSpec {
+    fn default() -> Self {
+        Self {
+            deadline: 0.5,
+            max_consecutive_misses: 20,
+            rearm_ticks: 100,
+            safe_stop_damping: [200.0, 50.0],
+        }
+    }
 }
 
 fn default_name() -> String {
@@ -501,6 +529,21 @@ impl Scenario {
         ] {
             nonneg(f, v)?;
         }
+        let r = &self.realtime;
+        if !(r.deadline > 0.0 && r.deadline <= 1.0) {
+            return Err(err(
+                "realtime.deadline",
+                format!("must be in (0, 1] (a fraction of the period), got {}", r.deadline),
+            ));
+        }
+        if r.max_consecutive_misses == 0 {
+            return Err(err("realtime.max_consecutive_misses", "must be >= 1"));
+        }
+        if r.rearm_ticks == 0 {
+            return Err(err("realtime.rearm_ticks", "must be >= 1"));
+        }
+        nonneg("realtime.safe_stop_damping", r.safe_stop_damping[0])?;
+        nonneg("realtime.safe_stop_damping", r.safe_stop_damping[1])?;
         self.check_reachable()?;
         self.initial_joints().map(|_| ())
     }

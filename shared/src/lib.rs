@@ -9,15 +9,17 @@
 //!   kinematics X(q), Jacobian J(q), J̇(q, q̇) q̇, mass matrix M(q) and bias h(q, q̇) = V + G + F.
 //! - [`TwoLink`]: the paper's planar 2-link arm with point masses at the link ends.
 //! - [`Measurement`]: what the sensors report at one sample.
+//! - [`msg`]: the wire messages of the two-process loop (`ZeroCopySend` with feature `ipc`).
 //! - [`rk4_step`]: one fixed RK4 step of the dynamics under constant torque (the plant's
 //!   integrator, shared so that a firmware self-test can step the arm too).
 #![no_std]
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 
 mod arm;
 mod integrator;
 mod measurement;
+pub mod msg;
 mod real;
 mod trig;
 mod two_link;

@@ -1,0 +1,220 @@
+//! The controller process: waits for each state, runs the `no_std` controller on it and
+//! publishes the torque.
+//!
+//! Wait strategies:
+//! - `event`: block on the plant's iceoryx2 wake-up event (a syscall and a context switch per
+//!   sample), then drain the subscriber;
+//! - `poll`: busy-poll the subscriber (lowest latency, one core at 100 %);
+//! - `hybrid`: sleep (absolute, CLOCK_MONOTONIC) until `guard` before the next expected sample,
+//!   then busy-poll: polling latency at a fraction of the CPU.
+use super::{cleanup_dead_nodes, node, Services};
+use crate::alloc_count;
+use crate::rt::{self, now_ns, sleep_until, RtOptions};
+use crate::scenario::{Precision, Scenario};
+use crate::sim::ScenarioController;
+use crate::timing::{Latency, Percentiles};
+use armloop_shared::msg::{PlantState, TorqueCommand};
+use armloop_shared::Real;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Duration;
+
+/// How the controller waits for the next state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum WaitStrategy {
+    /// Block on the iceoryx2 event.
+    Event,
+    /// Busy-poll the subscriber.
+    Poll,
+    /// Sleep until just before the expected sample, then poll.
+    Hybrid,
+}
+
+/// Settings of the controller process.
+#[derive(Clone, Debug)]
+pub struct ControllerOptions {
+    /// Service prefix of the run.
+    pub service: String,
+    /// Wait strategy.
+    pub wait: WaitStrategy,
+    /// Hybrid: wake this long before the expected sample, µs.
+    pub guard_us: u64,
+    /// Give up when no state arrives for this long, s.
+    pub plant_timeout: f64,
+    /// Real-time settings of the loop thread.
+    pub rt: RtOptions,
+}
+
+/// What `controller.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ControllerReport {
+    /// Why the process stopped.
+    pub exit: String,
+    /// Wait strategy.
+    pub wait: WaitStrategy,
+    /// Steps run.
+    pub steps: u64,
+    /// States skipped because a newer one was already waiting.
+    pub skipped_states: u64,
+    /// The controller step, ns.
+    pub compute: Percentiles,
+    /// Sample published → controller saw it.
+    pub pickup: Percentiles,
+    /// CPU time of the controller process, s (user, system).
+    pub cpu_s: [f64; 2],
+    /// Heap allocations on the loop thread after the first step, all causes.
+    pub loop_allocations: u64,
+    /// Of those, made inside iceoryx2 0.10's `Publisher::loan_uninit` (one `Arc` per loan).
+    pub iceoryx2_loan_allocations: u64,
+    /// Warnings from real-time settings that were not permitted.
+    pub warnings: Vec<String>,
+}
+
+/// Runs the controller process until the plant ends the run or disappears; writes
+/// `controller.json` into `out`.
+pub fn run(sc: &Scenario, opts: &ControllerOptions, out: &Path) -> Result<ControllerReport, String> {
+    match sc.controller.precision {
+        Precision::F64 => run_with::<f64>(sc, opts, out),
+        Precision::F32 => run_with::<f32>(sc, opts, out),
+    }
+}
+
+fn run_with<T: Real>(
+    sc: &Scenario,
+    opts: &ControllerOptions,
+    out: &Path,
+) -> Result<ControllerReport, String> {
+    cleanup_dead_nodes();
+    let node = node("armloop-controller")?;
+    let services = Services::open(&node, &opts.service)?;
+    let ports = services.controller_ports()?;
+    let warnings = rt::apply(&opts.rt)?;
+    for w in &warnings {
+        eprintln!("controller: {w}");
+    }
+    let mut ctl = ScenarioController::<T>::new(sc);
+    let period = (sc.dt() * 1e9).round() as u64;
+    let timeout = (opts.plant_timeout * 1e9) as u64;
+    let guard = opts.guard_us * 1000;
+
+    let mut compute = Latency::default();
+    let mut pickup = Latency::default();
+    let mut steps = 0u64;
+    let mut skipped = 0u64;
+    let mut last_seq: Option<u64> = None;
+    let mut last_publish = 0u64;
+    let mut last_seen = now_ns();
+    let mut allocs_before = None;
+    let mut loans_before = 0;
+    loop {
+        // Wait for the next state.
+        if opts.wait == WaitStrategy::Hybrid && last_seq.is_some() {
+            sleep_until((last_publish + period).saturating_sub(guard));
+        }
+        let state: PlantState = loop {
+            let (newest, n) = ports.newest_state()?;
+            skipped += n;
+            if let Some(s) = newest {
+                if last_seq.is_none_or(|l| s.seq > l) || s.flags & PlantState::END != 0 {
+                    break s;
+                }
+            }
+            let now = now_ns();
+            // Before the first state, allow the plant its start-up (it waits for us to connect).
+            let limit = if last_seq.is_some() { timeout } else { timeout.max(10_000_000_000) };
+            if now - last_seen > limit {
+                let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
+                let loans = ports.loan_allocations.get() - loans_before;
+                let last = last_seq.map_or("none".to_string(), |s| s.to_string());
+                return finish(
+                    out,
+                    format!(
+                        "plant gone: no state for {:.1} s after seq {last}",
+                        opts.plant_timeout
+                    ),
+                    opts.wait,
+                    steps,
+                    skipped,
+                    &compute,
+                    &pickup,
+                    allocs,
+                    loans,
+                    warnings,
+                );
+            }
+            match opts.wait {
+                WaitStrategy::Event => {
+                    let _ = ports
+                        .wake
+                        .timed_wait(|_| {}, Duration::from_millis(50))
+                        .map_err(|e| format!("wait: {e}"))?;
+                }
+                WaitStrategy::Poll | WaitStrategy::Hybrid => std::hint::spin_loop(),
+            }
+        };
+        let seen = now_ns();
+        last_seen = seen;
+        if state.flags & PlantState::END != 0 {
+            break;
+        }
+        pickup.record(seen.saturating_sub(state.publish_ns));
+        last_seq = Some(state.seq);
+        last_publish = state.publish_ns;
+
+        let m = state.measurement();
+        let t0 = now_ns();
+        let (cmd, out_tick) = ctl.step(&m);
+        let dt = now_ns() - t0;
+        ports.publish(TorqueCommand {
+            seq: state.seq,
+            tau: [out_tick.tau[0], out_tick.tau[1]],
+            compute_ns: dt,
+            flags: cmd.flags.bits(),
+            error: cmd.error.map_or(0, |e| e.code()),
+            reserved: 0,
+        })?;
+        compute.record(dt);
+        steps += 1;
+        if allocs_before.is_none() {
+            allocs_before = Some(alloc_count::this_thread());
+            loans_before = ports.loan_allocations.get();
+        }
+    }
+    let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
+    let loans = ports.loan_allocations.get() - loans_before;
+    let exit = "plant ended the run".to_string();
+    finish(out, exit, opts.wait, steps, skipped, &compute, &pickup, allocs, loans, warnings)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    out: &Path,
+    exit: String,
+    wait: WaitStrategy,
+    steps: u64,
+    skipped_states: u64,
+    compute: &Latency,
+    pickup: &Latency,
+    loop_allocations: u64,
+    iceoryx2_loan_allocations: u64,
+    warnings: Vec<String>,
+) -> Result<ControllerReport, String> {
+    let (u, s) = rt::cpu_time_ns();
+    let report = ControllerReport {
+        exit,
+        wait,
+        steps,
+        skipped_states,
+        compute: compute.percentiles(),
+        pickup: pickup.percentiles(),
+        cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
+        loop_allocations,
+        iceoryx2_loan_allocations,
+        warnings,
+    };
+    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("controller.json"), json).map_err(|e| e.to_string())?;
+    Ok(report)
+}

@@ -1,0 +1,231 @@
+//! The two-process loop over iceoryx2: services, the plant and controller processes, the
+//! launcher.
+//!
+//! Services, under a prefix unique to each run (`armloop/<pid>-<ns>`):
+//! - `<prefix>/state`: publish-subscribe of [`PlantState`], plant → controller;
+//! - `<prefix>/command`: publish-subscribe of [`TorqueCommand`], controller → plant;
+//! - `<prefix>/wake`: an event the plant notifies after each state, for the controller's
+//!   `event` wait strategy. A notification can be dropped while its sample still arrives, so
+//!   the controller always drains the subscriber instead of counting wake-ups.
+pub mod controller_proc;
+pub mod launcher;
+pub mod plant_proc;
+
+use armloop_shared::msg::{PlantState, TorqueCommand};
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+/// An error of the IPC layer, as text for the report.
+pub type IpcError = String;
+
+fn e<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> IpcError + '_ {
+    move |err| format!("{what}: {err}")
+}
+
+/// Loans a sample, counting the heap allocations the loan itself makes: iceoryx2 0.10 creates
+/// one `Arc` per loan (`ChunkMutSharedState::new`), the only allocation left on the loop path.
+#[inline]
+fn loan<P: std::fmt::Debug + ZeroCopySend>(
+    publisher: &Publisher<ipc::Service, P, ()>,
+    counter: &std::cell::Cell<u64>,
+) -> Result<iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<P>, ()>, IpcError> {
+    let before = crate::alloc_count::this_thread();
+    let sample = publisher.loan_uninit().map_err(e("loan"))?;
+    counter.set(counter.get() + crate::alloc_count::this_thread() - before);
+    Ok(sample)
+}
+
+/// Removes the resources of nodes whose process died without cleaning up; returns how many.
+pub fn cleanup_dead_nodes() -> usize {
+    iceoryx2::prelude::set_log_level(LogLevel::Error);
+    let mut removed = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                removed += 1;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    removed
+}
+
+/// A new node.
+pub fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+    iceoryx2::prelude::set_log_level(LogLevel::Error);
+    let name = NodeName::new(name).map_err(e("node name"))?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(e("create node"))
+}
+
+fn service_name(prefix: &str, leaf: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(&format!("{prefix}/{leaf}")).map_err(e("service name"))
+}
+
+type StateService = PubSubFactory<ipc::Service, PlantState, ()>;
+type CommandService = PubSubFactory<ipc::Service, TorqueCommand, ()>;
+
+/// The three services of a run, opened or created with the same settings by both sides.
+pub struct Services {
+    /// Plant → controller states.
+    pub state: StateService,
+    /// Controller → plant commands.
+    pub command: CommandService,
+    /// The plant's wake-up event.
+    pub wake: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+}
+
+impl Services {
+    /// Opens or creates the services of `prefix`.
+    pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, IpcError> {
+        // Room for a restarted controller while a dead one's ports still linger.
+        let state = node
+            .service_builder(&service_name(prefix, "state")?)
+            .publish_subscribe::<PlantState>()
+            .max_publishers(2)
+            .max_subscribers(4)
+            .subscriber_max_buffer_size(16)
+            .history_size(0)
+            .open_or_create()
+            .map_err(e("state service"))?;
+        let command = node
+            .service_builder(&service_name(prefix, "command")?)
+            .publish_subscribe::<TorqueCommand>()
+            .max_publishers(4)
+            .max_subscribers(2)
+            .subscriber_max_buffer_size(16)
+            .history_size(0)
+            .open_or_create()
+            .map_err(e("command service"))?;
+        let wake = node
+            .service_builder(&service_name(prefix, "wake")?)
+            .event()
+            .max_notifiers(2)
+            .max_listeners(4)
+            .open_or_create()
+            .map_err(e("wake event"))?;
+        Ok(Self {
+            state,
+            command,
+            wake,
+        })
+    }
+
+    /// The plant's ports.
+    pub fn plant_ports(&self) -> Result<PlantPorts, IpcError> {
+        Ok(PlantPorts {
+            state: self
+                .state
+                .publisher_builder()
+                .create()
+                .map_err(e("state publisher"))?,
+            command: self
+                .command
+                .subscriber_builder()
+                .create()
+                .map_err(e("command subscriber"))?,
+            wake: self
+                .wake
+                .notifier_builder()
+                .create()
+                .map_err(e("wake notifier"))?,
+            loan_allocations: Default::default(),
+        })
+    }
+
+    /// The controller's ports.
+    pub fn controller_ports(&self) -> Result<ControllerPorts, IpcError> {
+        Ok(ControllerPorts {
+            state: self
+                .state
+                .subscriber_builder()
+                .create()
+                .map_err(e("state subscriber"))?,
+            command: self
+                .command
+                .publisher_builder()
+                .create()
+                .map_err(e("command publisher"))?,
+            wake: self
+                .wake
+                .listener_builder()
+                .create()
+                .map_err(e("wake listener"))?,
+            loan_allocations: Default::default(),
+        })
+    }
+
+    /// Whether a controller is connected: a state subscriber and a command publisher exist.
+    pub fn controller_connected(&self) -> bool {
+        self.state.dynamic_config().number_of_subscribers() > 0
+            && self.command.dynamic_config().number_of_publishers() > 0
+    }
+}
+
+/// What the plant holds.
+pub struct PlantPorts {
+    /// Publishes states.
+    pub state: Publisher<ipc::Service, PlantState, ()>,
+    /// Receives commands.
+    pub command: Subscriber<ipc::Service, TorqueCommand, ()>,
+    /// Wakes the controller.
+    pub wake: Notifier<ipc::Service>,
+    /// Heap allocations made inside iceoryx2's `loan_uninit`.
+    pub loan_allocations: std::cell::Cell<u64>,
+}
+
+impl PlantPorts {
+    /// Publishes one state through a loan (written in place, no copy) and notifies.
+    #[inline]
+    pub fn publish(&self, s: PlantState) -> Result<(), IpcError> {
+        let sample = loan(&self.state, &self.loan_allocations)?;
+        sample.write_payload(s).send().map_err(e("send"))?;
+        // A dropped notification is harmless: the controller drains by sequence number.
+        let _ = self.wake.notify();
+        Ok(())
+    }
+}
+
+/// What the controller holds.
+pub struct ControllerPorts {
+    /// Receives states.
+    pub state: Subscriber<ipc::Service, PlantState, ()>,
+    /// Publishes commands.
+    pub command: Publisher<ipc::Service, TorqueCommand, ()>,
+    /// Woken by the plant.
+    pub wake: Listener<ipc::Service>,
+    /// Heap allocations made inside iceoryx2's `loan_uninit`.
+    pub loan_allocations: std::cell::Cell<u64>,
+}
+
+impl ControllerPorts {
+    /// Publishes one command through a loan.
+    #[inline]
+    pub fn publish(&self, c: TorqueCommand) -> Result<(), IpcError> {
+        let sample = loan(&self.command, &self.loan_allocations)?;
+        sample.write_payload(c).send().map_err(e("send"))?;
+        Ok(())
+    }
+
+    /// The newest state waiting, if any, and how many older ones were skipped.
+    #[inline]
+    pub fn newest_state(&self) -> Result<(Option<PlantState>, u64), IpcError> {
+        let mut newest = None;
+        let mut skipped = 0;
+        while let Some(s) = self.state.receive().map_err(e("receive"))? {
+            if newest.is_some() {
+                skipped += 1;
+            }
+            newest = Some(*s);
+        }
+        Ok((newest, skipped))
+    }
+}

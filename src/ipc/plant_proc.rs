@@ -1,0 +1,320 @@
+//! The plant process: a periodic loop on CLOCK_MONOTONIC that publishes the state, waits for
+//! the answering command until the deadline and integrates one period.
+//!
+//! Policy on a missed deadline (libfranka's): hold the last torque and count the miss; a
+//! command that arrives later is counted and discarded. After `max_consecutive_misses` misses
+//! in a row the plant enters a safe stop (joint damping plus gravity compensation), keeps
+//! running and logging, and leaves it only when re-armed by `rearm_ticks` on-time commands in a
+//! row.
+use super::{cleanup_dead_nodes, node, Services};
+use crate::alloc_count;
+use crate::report::write_all;
+use crate::rt::{self, now_ns, sleep_until, RtOptions};
+use crate::scenario::Scenario;
+use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
+use armloop_plant::{RunResult, Status, TickOutput, TickRecord};
+use armloop_shared::msg::PlantState;
+use armloop_shared::{SVector, SerialArm};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::mpsc::{sync_channel, TrySendError};
+
+/// Settings of the plant process.
+#[derive(Clone, Debug)]
+pub struct PlantOptions {
+    /// Service prefix of the run.
+    pub service: String,
+    /// Real-time settings of the loop thread.
+    pub rt: RtOptions,
+    /// How long to wait for a controller to connect, s.
+    pub connect_timeout: f64,
+}
+
+/// Timing of one tick, for `ticks.csv`.
+#[derive(Clone, Copy, Debug, Serialize)]
+struct TickTiming {
+    tick: u64,
+    lateness_ns: u64,
+    round_trip_ns: u64,
+    compute_ns: u64,
+    step_ns: u64,
+    miss: bool,
+    safe_stop: bool,
+}
+
+/// What `timing.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PlantReport {
+    /// Scenario name.
+    pub name: String,
+    /// "ok", or why the run ended early.
+    pub status: String,
+    /// Control period, µs.
+    pub period_us: f64,
+    /// Deadline after the publish, µs.
+    pub deadline_us: f64,
+    /// Deadline accounting.
+    pub counts: Counts,
+    /// Misses / ticks.
+    pub miss_rate: f64,
+    /// Lowest success rate over 100 ticks.
+    pub min_success_rate: f64,
+    /// Wake-up lateness of the loop.
+    pub lateness: Percentiles,
+    /// Publish to command received.
+    pub round_trip: Percentiles,
+    /// The controller's compute time, as it reported it.
+    pub compute: Percentiles,
+    /// One plant step (integration of one period plus the sensor reading).
+    pub plant_step: Percentiles,
+    /// Ticks at which a miss occurred (first 1 000).
+    pub miss_ticks: Vec<u64>,
+    /// CPU time of the plant process, s (user, system).
+    pub cpu_s: [f64; 2],
+    /// Heap allocations on the loop thread after start-up (tick 0), all causes.
+    pub loop_allocations: u64,
+    /// Of those, made inside iceoryx2 0.10's `Publisher::loan_uninit` (one `Arc` per loan).
+    pub iceoryx2_loan_allocations: u64,
+    /// Warnings from real-time settings that were not permitted.
+    pub warnings: Vec<String>,
+    /// Wake-up lateness histogram buckets (µs upper bound, count).
+    pub lateness_buckets: Vec<(f64, u64)>,
+    /// Round-trip histogram buckets (µs upper bound, count).
+    pub round_trip_buckets: Vec<(f64, u64)>,
+}
+
+struct LogItem {
+    record: TickRecord<f64, 2>,
+    timing: TickTiming,
+}
+
+/// Runs the plant process; writes log.csv, summary.json, error.svg, ticks.csv and timing.json
+/// into `out`.
+pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport, String> {
+    cleanup_dead_nodes();
+    let node = node("armloop-plant")?;
+    let services = Services::open(&node, &opts.service)?;
+    let ports = services.plant_ports()?;
+    let warnings = rt::apply(&opts.rt)?;
+    for w in &warnings {
+        eprintln!("plant: {w}");
+    }
+
+    let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
+    while !services.controller_connected() {
+        if now_ns() > connect_deadline {
+            return Err(format!(
+                "no controller connected to `{}` within {} s",
+                opts.service, opts.connect_timeout
+            ));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+
+    let ticks = sc.ticks();
+    let (tx, rx) = sync_channel::<LogItem>(4096);
+    let logger = std::thread::spawn(move || {
+        let mut records = Vec::with_capacity(ticks as usize);
+        let mut timings = Vec::with_capacity(ticks as usize);
+        for item in rx {
+            records.push(item.record);
+            timings.push(item.timing);
+        }
+        (records, timings)
+    });
+
+    let mut plant = crate::sim::plant(sc).map_err(|e| e.to_string())?;
+    let traj = sc.trajectory::<f64>();
+    let rtc = &sc.realtime;
+    let period = (sc.dt() * 1e9).round() as u64;
+    let deadline = (rtc.deadline * period as f64) as u64;
+    let damping = SVector::<f64, 2>::new(rtc.safe_stop_damping[0], rtc.safe_stop_damping[1]);
+
+    let mut lateness = Latency::default();
+    let mut round_trip = Latency::default();
+    let mut compute = Latency::default();
+    let mut step = Latency::default();
+    let mut success = SuccessRate::default();
+    let mut counts = Counts::default();
+    let mut miss_ticks = Vec::with_capacity(1000);
+    let mut miss_run = 0u64;
+    let mut rearm_run = 0u64;
+    let mut safe_stop = false;
+    let mut tau = SVector::<f64, 2>::zeros();
+    let mut flags = 0u16;
+    let mut status = Status::Ok;
+
+    // Counted from the end of tick 0: the first publish and receive set up iceoryx2's
+    // connections (about 140 allocations), which is start-up.
+    let mut allocs_before = u64::MAX;
+    let mut loans_before = 0;
+    let mut next = now_ns() + period;
+    for k in 0..ticks {
+        sleep_until(next);
+        let woke = now_ns();
+        let late = woke.saturating_sub(next);
+        lateness.record(late);
+        if late >= period {
+            let behind = late / period;
+            counts.skipped_slots += behind;
+            next += behind * period;
+        }
+
+        let meas = match plant.measure() {
+            Ok(m) => m,
+            Err(d) => {
+                status = Status::Diverged(d);
+                break;
+            }
+        };
+        let state_flags = if safe_stop { PlantState::SAFE_STOP } else { 0 };
+        let published = now_ns();
+        ports.publish(PlantState::new(k, published, &meas, state_flags))?;
+
+        // Wait for the answer to k until the deadline; discard (and count) older answers.
+        let due = published + deadline;
+        let mut answer = None;
+        loop {
+            while let Some(c) = ports.command.receive().map_err(|e| format!("receive: {e}"))? {
+                if c.seq == k {
+                    answer = Some((*c, now_ns()));
+                } else if c.seq < k {
+                    counts.late_arrivals += 1;
+                }
+            }
+            if answer.is_some() || now_ns() >= due {
+                break;
+            }
+            std::hint::spin_loop();
+        }
+
+        let on_time = answer.is_some();
+        success.push(on_time);
+        let (mut rt_ns, mut cmp_ns) = (0, 0);
+        if let Some((c, at)) = answer {
+            counts.on_time += 1;
+            miss_run = 0;
+            rt_ns = at - published;
+            cmp_ns = c.compute_ns;
+            round_trip.record(rt_ns);
+            compute.record(cmp_ns);
+            if safe_stop {
+                rearm_run += 1;
+                if rearm_run >= rtc.rearm_ticks {
+                    safe_stop = false;
+                    counts.rearms += 1;
+                }
+            }
+            if !safe_stop {
+                tau = SVector::<f64, 2>::new(c.tau[0], c.tau[1]);
+                flags = c.flags;
+            }
+        } else {
+            counts.misses += 1;
+            miss_run += 1;
+            rearm_run = 0;
+            counts.longest_miss_run = counts.longest_miss_run.max(miss_run);
+            if miss_ticks.len() < miss_ticks.capacity() {
+                miss_ticks.push(k);
+            }
+            if !safe_stop && miss_run >= rtc.max_consecutive_misses {
+                safe_stop = true;
+                counts.safe_stops += 1;
+            }
+        }
+        if safe_stop {
+            counts.safe_stop_ticks += 1;
+            let s = plant.state();
+            tau = plant.arm().gravity(&s.q) - damping.component_mul(&s.qd);
+        }
+
+        let record = TickRecord {
+            k,
+            meas,
+            out: TickOutput {
+                tau,
+                flags,
+                reference: traj.sample(meas.t).x,
+            },
+        };
+        let t0 = now_ns();
+        let advanced = plant.advance(&tau);
+        let step_ns = now_ns() - t0;
+        step.record(step_ns);
+        let item = LogItem {
+            record,
+            timing: TickTiming {
+                tick: k,
+                lateness_ns: late,
+                round_trip_ns: rt_ns,
+                compute_ns: cmp_ns,
+                step_ns,
+                miss: !on_time,
+                safe_stop,
+            },
+        };
+        match tx.try_send(item) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => counts.log_drops += 1,
+        }
+        counts.ticks += 1;
+        if k == 0 {
+            allocs_before = alloc_count::this_thread();
+            loans_before = ports.loan_allocations.get();
+        }
+        if let Err(d) = advanced {
+            status = Status::Diverged(d);
+            break;
+        }
+        next += period;
+    }
+    let loop_allocations = alloc_count::this_thread().saturating_sub(allocs_before);
+    let iceoryx2_loan_allocations = ports.loan_allocations.get() - loans_before;
+
+    // Tell the controller the run is over (a few times: a sample can be missed while it exits).
+    let end = PlantState::new(counts.ticks, now_ns(), &plant.measure().unwrap_or(armloop_shared::Measurement::zeros()), PlantState::END);
+    for _ in 0..3 {
+        let _ = ports.publish(end);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    drop(tx);
+    let (records, timings) = logger.join().map_err(|_| "log thread panicked".to_string())?;
+
+    let run = RunResult { records, status };
+    write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
+    let mut w = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
+    for t in &timings {
+        w.serialize(t).map_err(|e| e.to_string())?;
+    }
+    w.flush().map_err(|e| e.to_string())?;
+
+    let (u, s) = rt::cpu_time_ns();
+    let status_text = match run.status {
+        Status::Ok => "ok".to_string(),
+        Status::Diverged(d) => d.to_string(),
+    };
+    let report = PlantReport {
+        name: sc.name.clone(),
+        status: status_text,
+        period_us: period as f64 / 1e3,
+        deadline_us: deadline as f64 / 1e3,
+        counts,
+        miss_rate: counts.misses as f64 / counts.ticks.max(1) as f64,
+        min_success_rate: success.min,
+        lateness: lateness.percentiles(),
+        round_trip: round_trip.percentiles(),
+        compute: compute.percentiles(),
+        plant_step: step.percentiles(),
+        miss_ticks,
+        cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
+        loop_allocations,
+        iceoryx2_loan_allocations,
+        warnings,
+        lateness_buckets: lateness.buckets(),
+        round_trip_buckets: round_trip.buckets(),
+    };
+    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("timing.json"), json).map_err(|e| e.to_string())?;
+    Ok(report)
+}
+

@@ -1,0 +1,139 @@
+//! The real-time system calls the loop needs: CLOCK_MONOTONIC, absolute sleeps, SCHED_FIFO,
+//! mlockall, CPU affinity and CPU time. Thin safe wrappers over `libc`; every `unsafe` block says
+//! why it is sound.
+#![allow(unsafe_code)]
+
+use std::io;
+
+/// CLOCK_MONOTONIC now, ns.
+#[inline]
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (TIMER_ABSTIME), retrying on EINTR.
+#[inline]
+pub fn sleep_until(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; with TIMER_ABSTIME the remainder pointer may be null.
+        let r = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        if r != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Real-time settings of a process.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RtOptions {
+    /// SCHED_FIFO priority (1–99); None: leave the scheduler alone.
+    pub fifo_priority: Option<i32>,
+    /// Lock all current and future pages in memory.
+    pub mlockall: bool,
+    /// Pin the calling thread to this CPU.
+    pub cpu: Option<usize>,
+    /// Fail instead of warning when a setting is not permitted.
+    pub strict: bool,
+}
+
+fn outcome(what: &str, r: io::Result<()>, strict: bool) -> Result<Vec<String>, String> {
+    match r {
+        Ok(()) => Ok(Vec::new()),
+        Err(e) if strict => Err(format!("{what}: {e}")),
+        Err(e) => Ok(vec![format!("warning: {what} not applied: {e}")]),
+    }
+}
+
+/// Applies `opts` to the calling thread (and process, for mlockall). Returns the warnings for
+/// settings that were not permitted, or an error for the first one under `strict`.
+pub fn apply(opts: &RtOptions) -> Result<Vec<String>, String> {
+    let mut warnings = Vec::new();
+    if let Some(cpu) = opts.cpu {
+        warnings.extend(outcome(&format!("CPU affinity {cpu}"), pin_to_cpu(cpu), opts.strict)?);
+    }
+    if opts.mlockall {
+        warnings.extend(outcome("mlockall", lock_memory(), opts.strict)?);
+    }
+    if let Some(p) = opts.fifo_priority {
+        warnings.extend(outcome(&format!("SCHED_FIFO priority {p}"), set_fifo(p), opts.strict)?);
+    }
+    Ok(warnings)
+}
+
+/// Pins the calling thread to one CPU.
+pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(io::Error::new(io::ErrorKind::InvalidInput, "CPU index out of range"));
+    }
+    // SAFETY: cpu_set_t is plain data, valid when zeroed; CPU_SET writes within the set since
+    // cpu < CPU_SETSIZE; sched_setaffinity reads exactly size_of::<cpu_set_t>() bytes.
+    let r = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+/// mlockall(MCL_CURRENT | MCL_FUTURE).
+pub fn lock_memory() -> io::Result<()> {
+    // SAFETY: mlockall takes flags only and touches no memory of ours.
+    let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+/// SCHED_FIFO at `priority` for the calling thread.
+pub fn set_fifo(priority: i32) -> io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: `param` is a valid sched_param that outlives the call; pid 0 is the caller.
+    let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
+    }
+}
+
+/// User and system CPU time of this process so far, ns.
+pub fn cpu_time_ns() -> (u64, u64) {
+    // SAFETY: rusage is plain data, valid when zeroed, and getrusage fills it.
+    let ru = unsafe {
+        let mut ru: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut ru);
+        ru
+    };
+    let ns = |t: libc::timeval| t.tv_sec as u64 * 1_000_000_000 + t.tv_usec as u64 * 1_000;
+    (ns(ru.ru_utime), ns(ru.ru_stime))
+}
+
+/// Number of CPUs this process may run on.
+pub fn cpus() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
