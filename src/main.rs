@@ -221,7 +221,11 @@ fn main() -> ExitCode {
                 Ok(r) => {
                     println!(
                         "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
-                        r.status, r.counts.ticks, r.counts.misses, r.counts.safe_stops, r.counts.rearms
+                        r.status,
+                        r.counts.ticks,
+                        r.counts.misses,
+                        r.counts.safe_stops,
+                        r.counts.rearms
                     );
                     ExitCode::SUCCESS
                 }
@@ -266,7 +270,12 @@ fn main() -> ExitCode {
             seconds,
             threshold_us,
             rt,
-        } => match launcher::floor(period_us * 1000, seconds, threshold_us * 1000, &rt.options()) {
+        } => match launcher::floor(
+            period_us * 1000,
+            seconds,
+            threshold_us * 1000,
+            &rt.options(),
+        ) {
             Ok(f) => {
                 for w in &f.warnings {
                     eprintln!("floor: {w}");

@@ -66,13 +66,21 @@ fn outcome(what: &str, r: io::Result<()>, strict: bool) -> Result<Vec<String>, S
 pub fn apply(opts: &RtOptions) -> Result<Vec<String>, String> {
     let mut warnings = Vec::new();
     if let Some(cpu) = opts.cpu {
-        warnings.extend(outcome(&format!("CPU affinity {cpu}"), pin_to_cpu(cpu), opts.strict)?);
+        warnings.extend(outcome(
+            &format!("CPU affinity {cpu}"),
+            pin_to_cpu(cpu),
+            opts.strict,
+        )?);
     }
     if opts.mlockall {
         warnings.extend(outcome("mlockall", lock_memory(), opts.strict)?);
     }
     if let Some(p) = opts.fifo_priority {
-        warnings.extend(outcome(&format!("SCHED_FIFO priority {p}"), set_fifo(p), opts.strict)?);
+        warnings.extend(outcome(
+            &format!("SCHED_FIFO priority {p}"),
+            set_fifo(p),
+            opts.strict,
+        )?);
     }
     Ok(warnings)
 }
@@ -80,7 +88,10 @@ pub fn apply(opts: &RtOptions) -> Result<Vec<String>, String> {
 /// Pins the calling thread to one CPU.
 pub fn pin_to_cpu(cpu: usize) -> io::Result<()> {
     if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(io::Error::new(io::ErrorKind::InvalidInput, "CPU index out of range"));
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "CPU index out of range",
+        ));
     }
     // SAFETY: cpu_set_t is plain data, valid when zeroed; CPU_SET writes within the set since
     // cpu < CPU_SETSIZE; sched_setaffinity reads exactly size_of::<cpu_set_t>() bytes.

@@ -533,7 +533,10 @@ impl Scenario {
         if !(r.deadline > 0.0 && r.deadline <= 1.0) {
             return Err(err(
                 "realtime.deadline",
-                format!("must be in (0, 1] (a fraction of the period), got {}", r.deadline),
+                format!(
+                    "must be in (0, 1] (a fraction of the period), got {}",
+                    r.deadline
+                ),
             ));
         }
         if r.max_consecutive_misses == 0 {

@@ -69,7 +69,12 @@ impl Latency {
         self.0
             .iter_log(1000, 1.25)
             .filter(|v| v.count_since_last_iteration() > 0)
-            .map(|v| (v.value_iterated_to() as f64 / 1e3, v.count_since_last_iteration()))
+            .map(|v| {
+                (
+                    v.value_iterated_to() as f64 / 1e3,
+                    v.count_since_last_iteration(),
+                )
+            })
             .collect()
     }
 }

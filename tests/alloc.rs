@@ -1,8 +1,8 @@
 //! No heap allocation on the control path: 10⁴ controller steps (each law, f32 and f64) and
 //! 10⁴ plant steps under a counting global allocator.
+use armloop::alloc_count::{this_thread as allocations, Counting};
 use armloop::sim::ScenarioController;
 use armloop::Scenario;
-use armloop::alloc_count::{this_thread as allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

@@ -45,7 +45,11 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 /// The plant's state at one tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(iceoryx2_bb_derive_macros::ZeroCopySend), type_name("armloop.PlantState.v1"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(iceoryx2_bb_derive_macros::ZeroCopySend),
+    type_name("armloop.PlantState.v1")
+)]
 pub struct PlantState {
     /// Tick index k.
     pub seq: u64,
@@ -74,7 +78,11 @@ pub struct PlantState {
 /// The controller's answer to one [`PlantState`].
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(iceoryx2_bb_derive_macros::ZeroCopySend), type_name("armloop.TorqueCommand.v1"))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(iceoryx2_bb_derive_macros::ZeroCopySend),
+    type_name("armloop.TorqueCommand.v1")
+)]
 pub struct TorqueCommand {
     /// The `seq` of the state this answers.
     pub seq: u64,

@@ -21,7 +21,7 @@ fn round_nearest(x: f32) -> f32 {
 /// (sin x, cos x) in f32.
 #[inline]
 pub fn sincos_f32(x: f32) -> (f32, f32) {
-    const FRAC_2_PI: f32 = 0.636_619_8;
+    const FRAC_2_PI: f32 = core::f32::consts::FRAC_2_PI;
     // π/2 = P1 + P2 + P3; P1 has 8 significant bits, so k·P1 is exact for |k| < 2¹⁶.
     const P1: f32 = 1.570_312_5;
     const P2: f32 = 4.837_513e-4;

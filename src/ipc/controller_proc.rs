@@ -73,7 +73,11 @@ pub struct ControllerReport {
 
 /// Runs the controller process until the plant ends the run or disappears; writes
 /// `controller.json` into `out`.
-pub fn run(sc: &Scenario, opts: &ControllerOptions, out: &Path) -> Result<ControllerReport, String> {
+pub fn run(
+    sc: &Scenario,
+    opts: &ControllerOptions,
+    out: &Path,
+) -> Result<ControllerReport, String> {
     match sc.controller.precision {
         Precision::F64 => run_with::<f64>(sc, opts, out),
         Precision::F32 => run_with::<f32>(sc, opts, out),
@@ -122,7 +126,11 @@ fn run_with<T: Real>(
             }
             let now = now_ns();
             // Before the first state, allow the plant its start-up (it waits for us to connect).
-            let limit = if last_seq.is_some() { timeout } else { timeout.max(10_000_000_000) };
+            let limit = if last_seq.is_some() {
+                timeout
+            } else {
+                timeout.max(10_000_000_000)
+            };
             if now - last_seen > limit {
                 let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
                 let loans = ports.loan_allocations.get() - loans_before;
@@ -184,7 +192,9 @@ fn run_with<T: Real>(
     let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
     let loans = ports.loan_allocations.get() - loans_before;
     let exit = "plant ended the run".to_string();
-    finish(out, exit, opts.wait, steps, skipped, &compute, &pickup, allocs, loans, warnings)
+    finish(
+        out, exit, opts.wait, steps, skipped, &compute, &pickup, allocs, loans, warnings,
+    )
 }
 
 #[allow(clippy::too_many_arguments)]

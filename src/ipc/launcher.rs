@@ -45,7 +45,12 @@ pub struct FloorReport {
 }
 
 /// Measures periodic wake-up lateness for `seconds` at `period_ns` on the calling thread.
-pub fn floor(period_ns: u64, seconds: f64, threshold_ns: u64, rt_opts: &RtOptions) -> Result<FloorReport, String> {
+pub fn floor(
+    period_ns: u64,
+    seconds: f64,
+    threshold_ns: u64,
+    rt_opts: &RtOptions,
+) -> Result<FloorReport, String> {
     let warnings = rt::apply(rt_opts)?;
     let mut h = Latency::default();
     let n = (seconds * 1e9 / period_ns as f64) as u64;
@@ -117,7 +122,12 @@ fn spawn(args: &[String]) -> Result<Child, String> {
 }
 
 /// Runs plant and controller as two processes on `scenario` and gathers their reports.
-pub fn run(scenario: &Path, sc: &crate::Scenario, o: &RunOptions, out: &Path) -> Result<RunReport, String> {
+pub fn run(
+    scenario: &Path,
+    sc: &crate::Scenario,
+    o: &RunOptions,
+    out: &Path,
+) -> Result<RunReport, String> {
     let removed = super::cleanup_dead_nodes();
     if removed > 0 {
         eprintln!("run: removed the resources of {removed} dead iceoryx2 node(s)");
@@ -125,7 +135,11 @@ pub fn run(scenario: &Path, sc: &crate::Scenario, o: &RunOptions, out: &Path) ->
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
     let prefix = unique_prefix();
     let two = rt::cpus() >= 2 && o.pin;
-    let (plant_cpu, ctl_cpu) = if two { (Some(0), Some(1)) } else { (None, None) };
+    let (plant_cpu, ctl_cpu) = if two {
+        (Some(0), Some(1))
+    } else {
+        (None, None)
+    };
     let sc_path = scenario.to_string_lossy().into_owned();
     let out_s = out.to_string_lossy().into_owned();
 
@@ -176,7 +190,10 @@ pub fn run(scenario: &Path, sc: &crate::Scenario, o: &RunOptions, out: &Path) ->
     let plant_status = plant.wait().map_err(|e| e.to_string())?;
     let ctl_status = controller.wait().map_err(|e| e.to_string())?;
     let floor = match floor_thread {
-        Some(t) => Some(t.join().map_err(|_| "floor thread panicked".to_string())??),
+        Some(t) => Some(
+            t.join()
+                .map_err(|_| "floor thread panicked".to_string())??,
+        ),
         None => None,
     };
     let read = |name: &str| -> Result<String, String> {
@@ -186,10 +203,11 @@ pub fn run(scenario: &Path, sc: &crate::Scenario, o: &RunOptions, out: &Path) ->
         format!("the plant process failed (exit {plant_status}) and wrote no report: {e}")
     })?)
     .map_err(|e| e.to_string())?;
-    let controller_report: ControllerReport = serde_json::from_str(&read("controller.json").map_err(|e| {
-        format!("the controller process failed (exit {ctl_status}) and wrote no report: {e}")
-    })?)
-    .map_err(|e| e.to_string())?;
+    let controller_report: ControllerReport =
+        serde_json::from_str(&read("controller.json").map_err(|e| {
+            format!("the controller process failed (exit {ctl_status}) and wrote no report: {e}")
+        })?)
+        .map_err(|e| e.to_string())?;
     let miss_ratio_to_floor = floor.as_ref().map(|f| {
         if f.over_threshold > 0.0 {
             plant_report.miss_rate / f.over_threshold
@@ -204,7 +222,10 @@ pub fn run(scenario: &Path, sc: &crate::Scenario, o: &RunOptions, out: &Path) ->
         controller: controller_report,
         floor,
         miss_ratio_to_floor,
-        exit_codes: [plant_status.code().unwrap_or(-1), ctl_status.code().unwrap_or(-1)],
+        exit_codes: [
+            plant_status.code().unwrap_or(-1),
+            ctl_status.code().unwrap_or(-1),
+        ],
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("run.json"), json).map_err(|e| e.to_string())?;

@@ -33,7 +33,10 @@ fn e<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> IpcError + '_ {
 fn loan<P: std::fmt::Debug + ZeroCopySend>(
     publisher: &Publisher<ipc::Service, P, ()>,
     counter: &std::cell::Cell<u64>,
-) -> Result<iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<P>, ()>, IpcError> {
+) -> Result<
+    iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<P>, ()>,
+    IpcError,
+> {
     let before = crate::alloc_count::this_thread();
     let sample = publisher.loan_uninit().map_err(e("loan"))?;
     counter.set(counter.get() + crate::alloc_count::this_thread() - before);

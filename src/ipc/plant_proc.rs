@@ -175,7 +175,11 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         let due = published + deadline;
         let mut answer = None;
         loop {
-            while let Some(c) = ports.command.receive().map_err(|e| format!("receive: {e}"))? {
+            while let Some(c) = ports
+                .command
+                .receive()
+                .map_err(|e| format!("receive: {e}"))?
+            {
                 if c.seq == k {
                     answer = Some((*c, now_ns()));
                 } else if c.seq < k {
@@ -255,7 +259,9 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         };
         match tx.try_send(item) {
             Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => counts.log_drops += 1,
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                counts.log_drops += 1
+            }
         }
         counts.ticks += 1;
         if k == 0 {
@@ -272,13 +278,22 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     let iceoryx2_loan_allocations = ports.loan_allocations.get() - loans_before;
 
     // Tell the controller the run is over (a few times: a sample can be missed while it exits).
-    let end = PlantState::new(counts.ticks, now_ns(), &plant.measure().unwrap_or(armloop_shared::Measurement::zeros()), PlantState::END);
+    let end = PlantState::new(
+        counts.ticks,
+        now_ns(),
+        &plant
+            .measure()
+            .unwrap_or(armloop_shared::Measurement::zeros()),
+        PlantState::END,
+    );
     for _ in 0..3 {
         let _ = ports.publish(end);
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
     drop(tx);
-    let (records, timings) = logger.join().map_err(|_| "log thread panicked".to_string())?;
+    let (records, timings) = logger
+        .join()
+        .map_err(|_| "log thread panicked".to_string())?;
 
     let run = RunResult { records, status };
     write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
@@ -317,4 +332,3 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     std::fs::write(out.join("timing.json"), json).map_err(|e| e.to_string())?;
     Ok(report)
 }
-

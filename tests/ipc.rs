@@ -1,0 +1,371 @@
+//! The two-process loop end to end: both processes spawned, killed and restarted.
+//!
+//! The tests share the machine's two cores, so they run one at a time (a mutex), and none
+//! asserts a timing figure: misses may happen on this VM, and the assertions hold with them.
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_armloop")
+}
+
+fn scenario(dir: &Path, duration: f64, extra: &str) -> PathBuf {
+    let text = format!(
+        "name = \"ipc\"\nduration = {duration}\n[jacobian_error]\nkind = \"scalar\"\nk = 0.6\n\
+         [controller]\nlaw = \"paper\"\nkp = [100.0, 100.0]\nkv = [20.0, 20.0]\n\
+         [trajectory]\nkind = \"circle\"\ncenter = [0.0, 5.0]\nradius = 0.5\nperiod = 6.283185307179586\n\
+         [start]\noffset = [0.3, -0.3]\n{extra}"
+    );
+    let p = dir.join("sc.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn csv_rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(String::from)
+        .collect()
+}
+
+fn output(args: &[&str]) -> Output {
+    Command::new(exe())
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(exe())
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn wait_with_timeout(child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    let mut child = child;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "process did not exit within {limit:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn kill9(child: &mut Child) {
+    // SIGKILL, then reap: no zombie keeps the PID alive.
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+fn service() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
+    format!("armloop/test-{}-{nanos}", std::process::id())
+}
+
+fn check_accounting(t: &serde_json::Value, ticks: u64) {
+    let c = &t["counts"];
+    assert_eq!(c["ticks"], ticks, "{t}");
+    let (misses, on_time) = (
+        c["misses"].as_u64().unwrap(),
+        c["on_time"].as_u64().unwrap(),
+    );
+    assert_eq!(misses + on_time, ticks, "misses + on-time != ticks: {c}");
+    assert_eq!(c["log_drops"], 0, "log records dropped");
+}
+
+#[test]
+fn both_processes_log_every_tick_without_allocating() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 3.0, "");
+    let out = dir.path().join("out");
+    let o = output(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for needle in [
+        "wake-up lateness",
+        "round trip",
+        "controller compute",
+        "floor",
+        "loop miss rate / floor",
+    ] {
+        assert!(
+            stdout.contains(needle),
+            "report lacks `{needle}`:\n{stdout}"
+        );
+    }
+    let t = json(&out.join("timing.json"));
+    check_accounting(&t, 3000);
+    assert_eq!(csv_rows(&out.join("log.csv")).len(), 3000);
+    assert_eq!(csv_rows(&out.join("ticks.csv")).len(), 3000);
+    // After start-up the only allocation on either loop is iceoryx2 0.10's Arc per loan.
+    assert_eq!(
+        t["loop_allocations"], t["iceoryx2_loan_allocations"],
+        "plant allocates: {t}"
+    );
+    let c = json(&out.join("controller.json"));
+    assert_eq!(
+        c["loop_allocations"], c["iceoryx2_loan_allocations"],
+        "controller allocates: {c}"
+    );
+    assert_eq!(c["exit"], "plant ended the run");
+    let r = json(&out.join("run.json"));
+    assert!(r["floor"]["wakeups"].as_u64().unwrap() > 1000);
+    assert!(r["miss_ratio_to_floor"].is_number());
+}
+
+#[test]
+fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    // A whole period of deadline and a polling controller: misses are rare, but allowed.
+    let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
+    let run_out = dir.path().join("run");
+    let sim_out = dir.path().join("sim");
+    let o = output(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--out",
+        run_out.to_str().unwrap(),
+        "--wait",
+        "poll",
+        "--no-floor",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = output(&[
+        "sim",
+        sc.to_str().unwrap(),
+        "--out",
+        sim_out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let (run, sim) = (
+        csv_rows(&run_out.join("log.csv")),
+        csv_rows(&sim_out.join("log.csv")),
+    );
+    assert_eq!(run.len(), sim.len());
+    let t = json(&run_out.join("timing.json"));
+    let misses: Vec<u64> = t["miss_ticks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    let first_diff = run.iter().zip(&sim).position(|(a, b)| a != b);
+    println!("misses at {misses:?}; first difference at {first_diff:?}");
+    match (first_diff, misses.first()) {
+        (None, _) => {}
+        // A missed tick holds the previous torque, so the logs part exactly there.
+        (Some(d), Some(&m)) => assert_eq!(d as u64, m, "logs part at tick {d}, first miss at {m}"),
+        (Some(d), None) => panic!(
+            "no miss, yet the logs differ at tick {d}:\n{}\n{}",
+            run[d], sim[d]
+        ),
+    }
+}
+
+#[test]
+fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(
+        dir.path(),
+        6.0,
+        "[realtime]\nmax_consecutive_misses = 20\nrearm_ticks = 100\n",
+    );
+    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
+    let out = dir.path().join("out");
+    let out_s = out.to_str().unwrap().to_string();
+    let ctl_args = [
+        "controller",
+        &sc_s,
+        "--service",
+        &svc,
+        "--out",
+        &out_s,
+        "--wait",
+        "hybrid",
+    ];
+    let mut ctl = spawn(&ctl_args);
+    let plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+    std::thread::sleep(Duration::from_millis(1500));
+    kill9(&mut ctl);
+    std::thread::sleep(Duration::from_millis(1500));
+    let ctl2 = spawn(&ctl_args);
+    let p = wait_with_timeout(plant, Duration::from_secs(30));
+    let c2 = wait_with_timeout(ctl2, Duration::from_secs(10));
+    let stdout = String::from_utf8_lossy(&p.stdout);
+    assert!(
+        p.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&p.stderr)
+    );
+    assert!(
+        c2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&c2.stderr)
+    );
+    let t = json(&out.join("timing.json"));
+    check_accounting(&t, 6000);
+    let c = &t["counts"];
+    assert!(c["safe_stops"].as_u64().unwrap() >= 1, "no safe stop: {c}");
+    assert!(c["rearms"].as_u64().unwrap() >= 1, "never re-armed: {c}");
+    assert!(
+        c["longest_miss_run"].as_u64().unwrap() >= 1000,
+        "the outage was ~1.5 s: {c}"
+    );
+    assert!(
+        stdout.contains("safe stops") && !stdout.contains("0 safe stops"),
+        "{stdout}"
+    );
+    // Logging went on through the outage, and the safe stop held the arm: the ticks log marks
+    // it, and the joint speed stayed bounded.
+    let ticks = csv_rows(&out.join("ticks.csv"));
+    assert_eq!(ticks.len(), 6000);
+    assert!(
+        ticks.iter().any(|r| r.ends_with(",true")),
+        "no tick logged in safe stop"
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["ok"], true, "{s}");
+    // The torque was held during the first 20 missed ticks (libfranka's policy).
+    let log = csv_rows(&out.join("log.csv"));
+    let miss0 = t["miss_ticks"][0].as_u64().unwrap() as usize;
+    let tau = |i: usize| {
+        log[i]
+            .split(',')
+            .skip(18)
+            .take(2)
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let first_run_start = (miss0..log.len())
+        .find(|&i| (i..i + 20).all(|j| ticks[j].split(',').nth(5) == Some("true")));
+    if let Some(i) = first_run_start {
+        assert_eq!(tau(i), tau(i + 10), "torque not held during misses");
+    }
+}
+
+#[test]
+fn killed_plant_lets_the_controller_exit_cleanly() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 10.0, "");
+    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
+    let out = dir.path().join("out");
+    let out_s = out.to_str().unwrap().to_string();
+    let ctl = spawn(&[
+        "controller",
+        &sc_s,
+        "--service",
+        &svc,
+        "--out",
+        &out_s,
+        "--plant-timeout",
+        "0.5",
+    ]);
+    let mut plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+    std::thread::sleep(Duration::from_millis(1000));
+    kill9(&mut plant);
+    let c = wait_with_timeout(ctl, Duration::from_secs(10));
+    let stdout = String::from_utf8_lossy(&c.stdout);
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    assert!(stdout.contains("plant gone"), "{stdout}");
+    let r = json(&out.join("controller.json"));
+    assert!(r["steps"].as_u64().unwrap() > 100);
+}
+
+#[test]
+fn shared_memory_of_a_killed_run_does_not_break_the_next() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 1.0, "");
+    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
+    let out = dir.path().join("out");
+    let out_s = out.to_str().unwrap().to_string();
+    // Kill both mid-run: their nodes and ports stay behind in shared memory.
+    let mut c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+    let mut p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+    std::thread::sleep(Duration::from_millis(500));
+    kill9(&mut p);
+    kill9(&mut c);
+    // The same service names again, twice: the dead nodes are cleaned up at start.
+    for _ in 0..2 {
+        let c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+        let p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+        let po = wait_with_timeout(p, Duration::from_secs(20));
+        let co = wait_with_timeout(c, Duration::from_secs(10));
+        assert!(
+            po.status.success(),
+            "{}",
+            String::from_utf8_lossy(&po.stderr)
+        );
+        assert!(
+            co.status.success(),
+            "{}",
+            String::from_utf8_lossy(&co.stderr)
+        );
+        check_accounting(&json(&out.join("timing.json")), 1000);
+    }
+}
+
+#[test]
+fn bad_scenarios_and_flags_give_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 1.0, "[realtime]\ndeadline = 1.5\n");
+    let o = output(&["run", sc.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("realtime.deadline") && err.lines().count() == 1,
+        "{err}"
+    );
+    let sc = scenario(dir.path(), 1.0, "[realtime]\nmax_misses = 3\n");
+    let o = output(&["run", sc.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("max_misses"));
+    for args in [
+        vec!["run", "scenarios/default.toml", "--wait", "sometimes"],
+        vec!["run", "scenarios/default.toml", "--fifo", "0"],
+        vec!["plant", "scenarios/default.toml"],
+    ] {
+        let o = output(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("error"),
+            "{args:?}"
+        );
+    }
+}
