@@ -141,6 +141,26 @@ enum Command {
         #[command(flatten)]
         rt: RtArgs,
     },
+    /// Benchmarks of the loop's transport and rate.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+    /// The answering side of a socket benchmark (started by `bench ipc`).
+    #[command(hide = true)]
+    Echo {
+        scenario: PathBuf,
+        #[arg(long, value_enum)]
+        socket: armloop::ipc::bench::Socket,
+        #[arg(long)]
+        bind: String,
+        #[arg(long)]
+        peer: String,
+        #[arg(long)]
+        cpu: Option<usize>,
+        #[arg(long)]
+        poll: bool,
+    },
     /// Write the firmware's golden vectors (host f32 controller inputs and outputs).
     Golden {
         /// The Rust source file to write.
@@ -159,11 +179,102 @@ fn load(path: &Path) -> Option<Scenario> {
     }
 }
 
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Round trip over iceoryx2 (each wait strategy), UDP loopback and a Unix datagram socket.
+    Ipc {
+        /// Scenario (rate, deadline, controller).
+        #[arg(default_value = "scenarios/default.toml")]
+        scenario: PathBuf,
+        /// Seconds per transport.
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        /// Output directory.
+        #[arg(long, default_value = "out/bench-ipc")]
+        out: PathBuf,
+    },
+    /// Miss rate against the floor at 1, 2, 5, 10 and 20 kHz.
+    Rate {
+        /// Scenario (controller, trajectory).
+        #[arg(default_value = "scenarios/default.toml")]
+        scenario: PathBuf,
+        /// Seconds per rate.
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+        /// Output directory.
+        #[arg(long, default_value = "out/bench-rate")]
+        out: PathBuf,
+    },
+}
+
 const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Bench { what } => {
+            let (path, out, ipc, seconds) = match &what {
+                BenchCommand::Ipc {
+                    scenario,
+                    seconds,
+                    out,
+                } => (scenario, out, true, *seconds),
+                BenchCommand::Rate {
+                    scenario,
+                    seconds,
+                    out,
+                } => (scenario, out, false, *seconds),
+            };
+            let Some(sc) = load(path) else {
+                return ExitCode::from(2);
+            };
+            let result = if ipc {
+                armloop::ipc::bench::bench_ipc(path, &sc, seconds, out).map(|rows| {
+                    let _ = std::fs::write(
+                        out.join("bench-ipc.json"),
+                        serde_json::to_string_pretty(&rows).unwrap_or_default(),
+                    );
+                    armloop::ipc::bench::format_ipc(&rows)
+                })
+            } else {
+                armloop::ipc::bench::bench_rate(&sc, seconds, out).map(|rows| {
+                    let _ = std::fs::write(
+                        out.join("bench-rate.json"),
+                        serde_json::to_string_pretty(&rows).unwrap_or_default(),
+                    );
+                    armloop::ipc::bench::format_rate(&rows)
+                })
+            };
+            match result {
+                Ok(table) => {
+                    print!("{table}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
+        Command::Echo {
+            scenario,
+            socket,
+            bind,
+            peer,
+            cpu,
+            poll,
+        } => {
+            let Some(sc) = load(&scenario) else {
+                return ExitCode::from(2);
+            };
+            match armloop::ipc::bench::echo(&sc, socket, &bind, &peer, cpu, poll) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("echo: error: {e}");
+                    ExitCode::from(1)
+                }
+            }
+        }
         Command::Run {
             scenario,
             out,

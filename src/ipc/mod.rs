@@ -7,6 +7,7 @@
 //! - `<prefix>/wake`: an event the plant notifies after each state, for the controller's
 //!   `event` wait strategy. A notification can be dropped while its sample still arrives, so
 //!   the controller always drains the subscriber instead of counting wake-ups.
+pub mod bench;
 pub mod controller_proc;
 pub mod launcher;
 pub mod plant_proc;
