@@ -245,7 +245,7 @@ pub fn format_report(r: &RunReport) -> String {
     let c = &p.counts;
     let mut s = String::new();
     s.push_str(&format!(
-        "{}: {} | {} ticks at {:.0} Hz, deadline {:.0} µs after publish, controller wait = {:?}\n\n",
+        "{}: {} | {} ticks at {:.0} Hz, deadline {:.0} µs after each slot, controller wait = {:?}\n\n",
         p.name, p.status, c.ticks, 1e6 / p.period_us, p.deadline_us, r.controller.wait
     ));
     s.push_str("| latency (µs) | n | p50 | p90 | p99 | p99.9 | p99.99 | max |\n|---|---|---|---|---|---|---|---|\n");

@@ -51,7 +51,7 @@ pub struct PlantReport {
     pub status: String,
     /// Control period, µs.
     pub period_us: f64,
-    /// Deadline after the publish, µs.
+    /// Deadline after the nominal start of each slot, µs.
     pub deadline_us: f64,
     /// Deadline accounting.
     pub counts: Counts,
@@ -151,6 +151,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     let mut next = now_ns() + period;
     for k in 0..ticks {
         sleep_until(next);
+        let slot = next;
         let woke = now_ns();
         let late = woke.saturating_sub(next);
         lateness.record(late);
@@ -171,8 +172,9 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         let published = now_ns();
         ports.publish(PlantState::new(k, published, &meas, state_flags))?;
 
-        // Wait for the answer to k until the deadline; discard (and count) older answers.
-        let due = published + deadline;
+        // Wait for the answer to k until the deadline, measured from the nominal slot (so a late
+        // wake-up eats into it, as it would on a real robot); discard and count older answers.
+        let due = slot + deadline;
         let mut answer = None;
         loop {
             while let Some(c) = ports
