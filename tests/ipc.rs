@@ -76,6 +76,22 @@ fn wait_with_timeout(child: Child, limit: Duration) -> Output {
     }
 }
 
+/// Waits for plant and controller and asserts that both exited with success.
+fn both_succeed(plant: Child, controller: Child, limit: Duration) -> (Output, Output) {
+    let p = wait_with_timeout(plant, limit);
+    let c = wait_with_timeout(controller, Duration::from_secs(10));
+    let text = |o: &Output| {
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    };
+    assert!(p.status.success(), "plant: {}", text(&p));
+    assert!(c.status.success(), "controller: {}", text(&c));
+    (p, c)
+}
+
 fn kill9(child: &mut Child) {
     // SIGKILL, then reap: no zombie keeps the PID alive.
     child.kill().unwrap();
@@ -224,19 +240,8 @@ fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
     kill9(&mut ctl);
     std::thread::sleep(Duration::from_millis(1500));
     let ctl2 = spawn(&ctl_args);
-    let p = wait_with_timeout(plant, Duration::from_secs(30));
-    let c2 = wait_with_timeout(ctl2, Duration::from_secs(10));
+    let (p, _) = both_succeed(plant, ctl2, Duration::from_secs(30));
     let stdout = String::from_utf8_lossy(&p.stdout);
-    assert!(
-        p.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&p.stderr)
-    );
-    assert!(
-        c2.status.success(),
-        "{}",
-        String::from_utf8_lossy(&c2.stderr)
-    );
     let t = json(&out.join("timing.json"));
     check_accounting(&t, 6000);
     let c = &t["counts"];
@@ -325,18 +330,7 @@ fn shared_memory_of_a_killed_run_does_not_break_the_next() {
     for _ in 0..2 {
         let c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
         let p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
-        let po = wait_with_timeout(p, Duration::from_secs(20));
-        let co = wait_with_timeout(c, Duration::from_secs(10));
-        assert!(
-            po.status.success(),
-            "{}",
-            String::from_utf8_lossy(&po.stderr)
-        );
-        assert!(
-            co.status.success(),
-            "{}",
-            String::from_utf8_lossy(&co.stderr)
-        );
+        both_succeed(p, c, Duration::from_secs(20));
         check_accounting(&json(&out.join("timing.json")), 1000);
     }
 }

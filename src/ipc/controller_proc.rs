@@ -7,7 +7,6 @@
 //! - `poll`: busy-poll the subscriber (lowest latency, one core at 100 %);
 //! - `hybrid`: sleep (absolute, CLOCK_MONOTONIC) until `guard` before the next expected sample,
 //!   then busy-poll: polling latency at a fraction of the CPU.
-use super::{cleanup_dead_nodes, node, Services};
 use crate::alloc_count;
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::{Precision, Scenario};
@@ -89,14 +88,8 @@ fn run_with<T: Real>(
     opts: &ControllerOptions,
     out: &Path,
 ) -> Result<ControllerReport, String> {
-    cleanup_dead_nodes();
-    let node = node("armloop-controller")?;
-    let services = Services::open(&node, &opts.service)?;
+    let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
     let ports = services.controller_ports()?;
-    let warnings = rt::apply(&opts.rt)?;
-    for w in &warnings {
-        eprintln!("controller: {w}");
-    }
     let mut ctl = ScenarioController::<T>::new(sc);
     let period = (sc.dt() * 1e9).round() as u64;
     let timeout = (opts.plant_timeout * 1e9) as u64;

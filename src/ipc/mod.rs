@@ -59,6 +59,23 @@ pub fn cleanup_dead_nodes() -> usize {
     removed
 }
 
+/// What a loop process opens at start: its node, the run's services, and the warnings from
+/// real-time settings that were not permitted (printed with `who` as prefix).
+pub fn start(
+    who: &str,
+    prefix: &str,
+    rt_opts: &crate::rt::RtOptions,
+) -> Result<(Node<ipc::Service>, Services, Vec<String>), IpcError> {
+    cleanup_dead_nodes();
+    let node = node(&format!("armloop-{who}"))?;
+    let services = Services::open(&node, prefix)?;
+    let warnings = crate::rt::apply(rt_opts)?;
+    for w in &warnings {
+        eprintln!("{who}: {w}");
+    }
+    Ok((node, services, warnings))
+}
+
 /// A new node.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
     iceoryx2::prelude::set_log_level(LogLevel::Error);

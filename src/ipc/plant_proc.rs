@@ -6,7 +6,6 @@
 //! in a row the plant enters a safe stop (joint damping plus gravity compensation), keeps
 //! running and logging, and leaves it only when re-armed by `rearm_ticks` on-time commands in a
 //! row.
-use super::{cleanup_dead_nodes, node, Services};
 use crate::alloc_count;
 use crate::report::write_all;
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
@@ -91,14 +90,8 @@ struct LogItem {
 /// Runs the plant process; writes log.csv, summary.json, error.svg, ticks.csv and timing.json
 /// into `out`.
 pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport, String> {
-    cleanup_dead_nodes();
-    let node = node("armloop-plant")?;
-    let services = Services::open(&node, &opts.service)?;
+    let (_node, services, warnings) = super::start("plant", &opts.service, &opts.rt)?;
     let ports = services.plant_ports()?;
-    let warnings = rt::apply(&opts.rt)?;
-    for w in &warnings {
-        eprintln!("plant: {w}");
-    }
 
     let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
     while !services.controller_connected() {
