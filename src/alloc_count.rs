@@ -1,46 +1,189 @@
-//! A counting global allocator, to prove that the control loop does not allocate.
+//! A counting global allocator with a start-up pool for the loop threads.
 //!
-//! The binary installs [`Counting`] as its global allocator; every thread counts its own
-//! allocations in a thread-local, so a loop thread can read how many it made, unaffected by
-//! the log thread beside it.
+//! The binary installs [`Counting`] as its global allocator. Every thread counts its own calls
+//! into the system allocator in a thread-local, so a loop thread can read how many it made,
+//! unaffected by the log thread beside it.
+//!
+//! A loop thread may also switch on [`use_pool`]: its small allocations (≤ 128 bytes) are then
+//! served in constant time from a fixed pool reserved in `.bss` and threaded onto a free list at
+//! start-up, never from the system heap. This is for the one allocation left on the loop path,
+//! which is iceoryx2 0.10's: `Publisher::loan_uninit` creates an `Rc` per sample. Blocks go
+//! back to the pool from whichever thread frees them.
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use std::cell::{Cell, UnsafeCell};
+use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, Ordering};
 
 thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+    static SYSTEM_ALLOCS: Cell<u64> = const { Cell::new(0) };
+    static POOL_ALLOCS: Cell<u64> = const { Cell::new(0) };
+    static POOL_ON: Cell<bool> = const { Cell::new(false) };
 }
 
-/// Forwards to the system allocator and counts allocations per thread.
+const BLOCK: usize = 128;
+const BLOCKS: usize = 8192;
+
+#[repr(C, align(128))]
+struct Block(UnsafeCell<[u8; BLOCK]>);
+
+struct Pool {
+    blocks: [Block; BLOCKS],
+    /// Head of the free list: each free block's first word points to the next free block.
+    head: AtomicPtr<u8>,
+    ready: AtomicBool,
+    exhausted: AtomicU64,
+}
+
+// SAFETY: the blocks are only reached through the free list, whose head is atomic; a block is
+// owned by exactly one party at a time (the list, or the caller that popped it).
+unsafe impl Sync for Pool {}
+
+static POOL: Pool = Pool {
+    blocks: [const { Block(UnsafeCell::new([0; BLOCK])) }; BLOCKS],
+    head: AtomicPtr::new(std::ptr::null_mut()),
+    ready: AtomicBool::new(false),
+    exhausted: AtomicU64::new(0),
+};
+
+impl Pool {
+    fn range(&self) -> (usize, usize) {
+        let start = self.blocks.as_ptr() as usize;
+        (start, start + BLOCK * BLOCKS)
+    }
+
+    fn contains(&self, p: *mut u8) -> bool {
+        let (a, b) = self.range();
+        (a..b).contains(&(p as usize))
+    }
+
+    /// Threads every block onto the free list, once.
+    fn init(&self) {
+        if self.ready.swap(true, Ordering::AcqRel) {
+            return;
+        }
+        for b in self.blocks.iter() {
+            self.push(b.0.get().cast());
+        }
+    }
+
+    fn push(&self, p: *mut u8) {
+        let mut head = self.head.load(Ordering::Acquire);
+        loop {
+            // SAFETY: `p` is a pool block owned by the caller, 128-byte aligned, so its first
+            // word is writable and aligned for a pointer.
+            unsafe { p.cast::<*mut u8>().write(head) };
+            match self
+                .head
+                .compare_exchange_weak(head, p, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return,
+                Err(h) => head = h,
+            }
+        }
+    }
+
+    /// Pops a block. Only threads with the pool switched on pop, and the loop processes switch
+    /// it on for one thread each, so a block cannot be popped and pushed back between this
+    /// thread's load and its compare-exchange (no ABA).
+    fn pop(&self) -> Option<*mut u8> {
+        let mut head = self.head.load(Ordering::Acquire);
+        loop {
+            if head.is_null() {
+                self.exhausted.fetch_add(1, Ordering::Relaxed);
+                return None;
+            }
+            // SAFETY: `head` is a free block on the list; its first word holds the next one.
+            let next = unsafe { head.cast::<*mut u8>().read() };
+            match self
+                .head
+                .compare_exchange_weak(head, next, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return Some(head),
+                Err(h) => head = h,
+            }
+        }
+    }
+}
+
+/// Forwards to the system allocator and counts its calls per thread; serves pool-enabled
+/// threads' small allocations from the start-up pool.
 pub struct Counting;
 
-// SAFETY: every call is forwarded unchanged to the system allocator, which upholds the
-// GlobalAlloc contract; the counter is a const-initialised thread-local `Cell`, whose access
-// never allocates (and `try_with` tolerates threads that are being torn down).
+fn count(c: &'static std::thread::LocalKey<Cell<u64>>) {
+    let _ = c.try_with(|c| c.set(c.get() + 1));
+}
+
+fn pooled(layout: &Layout) -> bool {
+    layout.size() <= BLOCK
+        && layout.align() <= BLOCK
+        && POOL_ON.try_with(|p| p.get()).unwrap_or(false)
+}
+
+// SAFETY: system allocations are forwarded unchanged to the system allocator. Pool blocks are
+// 128 bytes, 128-aligned, handed to one owner at a time, and only for layouts that fit them;
+// `dealloc` recognises them by address, so each pointer goes back where it came from. The
+// counters and flags are const-initialised thread-locals, whose access never allocates.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        if pooled(&layout) {
+            if let Some(p) = POOL.pop() {
+                count(&POOL_ALLOCS);
+                return p;
+            }
+        }
+        count(&SYSTEM_ALLOCS);
         // SAFETY: forwarded with the caller's layout, which the caller guarantees is valid.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc`/`realloc` above with this layout.
+        if POOL.contains(ptr) {
+            POOL.push(ptr);
+            return;
+        }
+        // SAFETY: `ptr` came from `System.alloc` or `System.realloc` with this layout.
         unsafe { System.dealloc(ptr, layout) }
     }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: as for `alloc`.
-        unsafe { System.alloc_zeroed(layout) }
-    }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        if POOL.contains(ptr) {
+            // SAFETY: the caller guarantees `new_size` with `layout.align()` is a valid layout.
+            let new_layout = unsafe { Layout::from_size_align_unchecked(new_size, layout.align()) };
+            // SAFETY: a fresh allocation for a valid layout.
+            let new = unsafe { self.alloc(new_layout) };
+            if !new.is_null() {
+                // SAFETY: both regions are valid for the smaller size and do not overlap.
+                unsafe { std::ptr::copy_nonoverlapping(ptr, new, layout.size().min(new_size)) };
+                POOL.push(ptr);
+            }
+            return new;
+        }
+        count(&SYSTEM_ALLOCS);
         // SAFETY: as for `dealloc`; the caller guarantees `new_size` is valid for `layout`.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
 
-/// Allocations made so far by the calling thread (0 where [`Counting`] is not installed).
+/// Calls into the system allocator made so far by the calling thread (0 where [`Counting`] is
+/// not installed).
 pub fn this_thread() -> u64 {
-    ALLOCS.with(|c| c.get())
+    SYSTEM_ALLOCS.with(|c| c.get())
+}
+
+/// Allocations the calling thread had served from the start-up pool.
+pub fn pool_allocations() -> u64 {
+    POOL_ALLOCS.with(|c| c.get())
+}
+
+/// Times the pool was empty and a pool-enabled allocation fell back to the system heap.
+pub fn pool_exhausted() -> u64 {
+    POOL.exhausted.load(Ordering::Relaxed)
+}
+
+/// Serves the calling thread's small allocations from the start-up pool (threaded on first
+/// use, so call this at start-up). Enable it on one thread per process.
+pub fn use_pool(on: bool) {
+    if on {
+        POOL.init();
+    }
+    POOL_ON.with(|p| p.set(on));
 }

@@ -300,7 +300,7 @@ fn main() -> ExitCode {
             match launcher::run(&scenario, &sc, &opts, &out) {
                 Ok(r) => {
                     print!("{}", launcher::format_report(&r));
-                    println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg}}", out.display());
+                    println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
                     if r.exit_codes == [0, 0] {
                         ExitCode::SUCCESS
                     } else {

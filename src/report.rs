@@ -307,3 +307,61 @@ pub fn write_all(dir: &Path, name: &str, run: &RunResult<f64, 2>) -> std::io::Re
     )?;
     Ok(s)
 }
+
+/// Draws latency histograms (log-spaced buckets, µs on a log axis) as SVG: one series per
+/// named histogram, counts on a log axis so the tail stays visible.
+pub fn write_latency_plot(
+    path: &Path,
+    title: &str,
+    series: &[(&str, &[(f64, u64)])],
+) -> std::io::Result<()> {
+    use plotters::prelude::*;
+    let (mut lo, mut hi, mut top) = (f64::MAX, 1.0f64, 1u64);
+    for (_, b) in series {
+        for (x, c) in b.iter() {
+            lo = lo.min(*x);
+            hi = hi.max(*x);
+            top = top.max(*c);
+        }
+    }
+    if lo == f64::MAX {
+        lo = 0.1;
+    }
+    let colors = [BLUE, RED, BLACK, GREEN, MAGENTA];
+    let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                (lo.max(0.01) * 0.8..hi * 1.25).log_scale(),
+                (0.8..top as f64 * 2.0).log_scale(),
+            )?;
+        chart
+            .configure_mesh()
+            .x_desc("latency [µs]")
+            .y_desc("count")
+            .draw()?;
+        for (i, (name, b)) in series.iter().enumerate() {
+            let color = colors[i % colors.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    b.iter().map(|(x, c)| (*x, *c as f64)),
+                    color,
+                ))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| std::io::Error::other(e.to_string()))
+}

@@ -50,3 +50,37 @@ fn control_path_does_not_allocate() {
     let v: Vec<u64> = Vec::with_capacity(4);
     assert!(allocations() > before && v.capacity() >= 4);
 }
+
+#[test]
+fn the_pool_serves_small_allocations_and_takes_them_back() {
+    use armloop::alloc_count::{pool_allocations, use_pool};
+    let (heap0, pool0) = (allocations(), pool_allocations());
+    use_pool(true);
+    let small: Vec<Box<[u8; 64]>> = (0..100).map(|i| Box::new([i as u8; 64])).collect();
+    let mut grown: Vec<u8> = Vec::with_capacity(16);
+    grown.extend_from_slice(&[7; 16]);
+    grown.reserve(4096); // past a block: realloc moves it out of the pool, contents kept
+    let big = vec![0u8; 4096]; // larger than a block: the system heap
+    use_pool(false);
+    assert_eq!(
+        pool_allocations() - pool0,
+        101,
+        "100 boxes and the small Vec from the pool"
+    );
+    // `small`'s own buffer, the grown Vec and `big` came from the heap.
+    assert_eq!(allocations() - heap0, 3);
+    assert!(small
+        .iter()
+        .enumerate()
+        .all(|(i, b)| b.iter().all(|x| *x == i as u8)));
+    assert_eq!(&grown[..16], &[7; 16]);
+    assert_eq!(big.len(), 4096);
+    drop(small);
+    // The blocks went back: a second round is served again without touching the heap.
+    let heap1 = allocations();
+    use_pool(true);
+    let again: Vec<Box<u64>> = (0..50).map(Box::new).collect();
+    use_pool(false);
+    assert_eq!(allocations() - heap1, 1, "only the Vec of boxes itself");
+    assert_eq!(again.iter().map(|b| **b).sum::<u64>(), 1225);
+}

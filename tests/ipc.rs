@@ -131,6 +131,7 @@ fn both_processes_log_every_tick_without_allocating() {
         String::from_utf8_lossy(&o.stderr)
     );
     for needle in [
+        "heap allocations in the loop: plant 0",
         "wake-up lateness",
         "round trip",
         "controller compute",
@@ -146,16 +147,22 @@ fn both_processes_log_every_tick_without_allocating() {
     check_accounting(&t, 3000);
     assert_eq!(csv_rows(&out.join("log.csv")).len(), 3000);
     assert_eq!(csv_rows(&out.join("ticks.csv")).len(), 3000);
-    // After start-up the only allocation on either loop is iceoryx2 0.10's Arc per loan.
-    assert_eq!(
-        t["loop_allocations"], t["iceoryx2_loan_allocations"],
-        "plant allocates: {t}"
-    );
+    // After start-up neither loop calls the system heap; iceoryx2 0.10's Rc per loan comes
+    // from the start-up pool, which never ran dry.
     let c = json(&out.join("controller.json"));
-    assert_eq!(
-        c["loop_allocations"], c["iceoryx2_loan_allocations"],
-        "controller allocates: {c}"
-    );
+    // One pool block per loan: every tick's state after tick 0, every command after the first.
+    let loans = [
+        ("plant", &t, t["counts"]["ticks"].as_u64().unwrap() - 1),
+        ("controller", &c, c["steps"].as_u64().unwrap() - 1),
+    ];
+    for (who, r, expected) in loans {
+        assert_eq!(r["loop_allocations"], 0, "{who} allocates: {r}");
+        assert_eq!(r["pool_exhausted"], 0, "{who}: {r}");
+        assert_eq!(
+            r["pool_allocations"], expected,
+            "{who}: one pool block per loan"
+        );
+    }
     assert_eq!(c["exit"], "plant ended the run");
     let r = json(&out.join("run.json"));
     assert!(r["floor"]["wakeups"].as_u64().unwrap() > 1000);
@@ -214,12 +221,14 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
 
 #[test]
 fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
+    // A whole period of deadline and a short re-arm streak, so that the restarted controller
+    // re-arms even while this VM stalls (the default is 100 on-time ticks).
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(
         dir.path(),
         6.0,
-        "[realtime]\nmax_consecutive_misses = 20\nrearm_ticks = 100\n",
+        "[realtime]\ndeadline = 1.0\nmax_consecutive_misses = 20\nrearm_ticks = 10\n",
     );
     let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
     let out = dir.path().join("out");

@@ -62,10 +62,13 @@ pub struct ControllerReport {
     pub pickup: Percentiles,
     /// CPU time of the controller process, s (user, system).
     pub cpu_s: [f64; 2],
-    /// Heap allocations on the loop thread after the first step, all causes.
+    /// Calls into the system heap on the loop thread after the first step.
     pub loop_allocations: u64,
-    /// Of those, made inside iceoryx2 0.10's `Publisher::loan_uninit` (one `Arc` per loan).
-    pub iceoryx2_loan_allocations: u64,
+    /// Small allocations served from the start-up pool instead (iceoryx2 0.10's `Rc` per
+    /// loan).
+    pub pool_allocations: u64,
+    /// Times the pool was empty (0: it never fell back to the heap).
+    pub pool_exhausted: u64,
     /// Warnings from real-time settings that were not permitted.
     pub warnings: Vec<String>,
 }
@@ -103,7 +106,8 @@ fn run_with<T: Real>(
     let mut last_publish = 0u64;
     let mut last_seen = now_ns();
     let mut allocs_before = None;
-    let mut loans_before = 0;
+    let mut pool_before = 0;
+    alloc_count::use_pool(true);
     loop {
         // Wait for the next state.
         if opts.wait == WaitStrategy::Hybrid && last_seq.is_some() {
@@ -126,7 +130,8 @@ fn run_with<T: Real>(
             };
             if now - last_seen > limit {
                 let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
-                let loans = ports.loan_allocations.get() - loans_before;
+                let loans = alloc_count::pool_allocations() - pool_before;
+                alloc_count::use_pool(false);
                 let last = last_seq.map_or("none".to_string(), |s| s.to_string());
                 return finish(
                     out,
@@ -179,11 +184,12 @@ fn run_with<T: Real>(
         steps += 1;
         if allocs_before.is_none() {
             allocs_before = Some(alloc_count::this_thread());
-            loans_before = ports.loan_allocations.get();
+            pool_before = alloc_count::pool_allocations();
         }
     }
     let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
-    let loans = ports.loan_allocations.get() - loans_before;
+    let loans = alloc_count::pool_allocations() - pool_before;
+    alloc_count::use_pool(false);
     let exit = "plant ended the run".to_string();
     finish(
         out, exit, opts.wait, steps, skipped, &compute, &pickup, allocs, loans, warnings,
@@ -200,7 +206,7 @@ fn finish(
     compute: &Latency,
     pickup: &Latency,
     loop_allocations: u64,
-    iceoryx2_loan_allocations: u64,
+    pool_allocations: u64,
     warnings: Vec<String>,
 ) -> Result<ControllerReport, String> {
     let (u, s) = rt::cpu_time_ns();
@@ -213,7 +219,8 @@ fn finish(
         pickup: pickup.percentiles(),
         cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
         loop_allocations,
-        iceoryx2_loan_allocations,
+        pool_allocations,
+        pool_exhausted: alloc_count::pool_exhausted(),
         warnings,
     };
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;

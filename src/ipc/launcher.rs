@@ -42,6 +42,8 @@ pub struct FloorReport {
     pub over_1ms: f64,
     /// Warnings from real-time settings that were not permitted.
     pub warnings: Vec<String>,
+    /// Histogram buckets (µs upper bound, count).
+    pub buckets: Vec<(f64, u64)>,
 }
 
 /// Measures periodic wake-up lateness for `seconds` at `period_ns` on the calling thread.
@@ -72,6 +74,7 @@ pub fn floor(
         threshold_us: threshold_ns as f64 / 1e3,
         over_1ms: h.fraction_above(1_000_000),
         warnings,
+        buckets: h.buckets(),
     })
 }
 
@@ -229,6 +232,19 @@ pub fn run(
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("run.json"), json).map_err(|e| e.to_string())?;
+    let mut series: Vec<(&str, &[(f64, u64)])> = vec![
+        ("wake-up lateness", &report.plant.lateness_buckets),
+        ("round trip", &report.plant.round_trip_buckets),
+    ];
+    if let Some(f) = &report.floor {
+        series.push(("floor (bare wake-up)", &f.buckets));
+    }
+    crate::report::write_latency_plot(
+        &out.join("latency.svg"),
+        &format!("{}: loop latency", report.plant.name),
+        &series,
+    )
+    .map_err(|e| format!("latency.svg: {e}"))?;
     Ok(report)
 }
 
@@ -284,16 +300,16 @@ pub fn format_report(r: &RunReport) -> String {
     }
     s.push_str(&format!(
         "CPU time: plant {:.2} s user + {:.2} s sys, controller {:.2} s user + {:.2} s sys; \
-         loop allocations: plant {} ({} in iceoryx2's loan), controller {} ({} in iceoryx2's loan)\n\
+         heap allocations in the loop: plant {} (pool: {}), controller {} (pool: {})\n\
          controller: {} ({} steps, {} states skipped)\n",
         p.cpu_s[0],
         p.cpu_s[1],
         r.controller.cpu_s[0],
         r.controller.cpu_s[1],
         p.loop_allocations,
-        p.iceoryx2_loan_allocations,
+        p.pool_allocations,
         r.controller.loop_allocations,
-        r.controller.iceoryx2_loan_allocations,
+        r.controller.pool_allocations,
         r.controller.exit,
         r.controller.steps,
         r.controller.skipped_states

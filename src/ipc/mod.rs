@@ -28,22 +28,6 @@ fn e<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> IpcError + '_ {
     move |err| format!("{what}: {err}")
 }
 
-/// Loans a sample, counting the heap allocations the loan itself makes: iceoryx2 0.10 creates
-/// one `Arc` per loan (`ChunkMutSharedState::new`), the only allocation left on the loop path.
-#[inline]
-fn loan<P: std::fmt::Debug + ZeroCopySend>(
-    publisher: &Publisher<ipc::Service, P, ()>,
-    counter: &std::cell::Cell<u64>,
-) -> Result<
-    iceoryx2::sample_mut_uninit::SampleMutUninit<ipc::Service, std::mem::MaybeUninit<P>, ()>,
-    IpcError,
-> {
-    let before = crate::alloc_count::this_thread();
-    let sample = publisher.loan_uninit().map_err(e("loan"))?;
-    counter.set(counter.get() + crate::alloc_count::this_thread() - before);
-    Ok(sample)
-}
-
 /// Removes the resources of nodes whose process died without cleaning up; returns how many.
 pub fn cleanup_dead_nodes() -> usize {
     iceoryx2::prelude::set_log_level(LogLevel::Error);
@@ -158,7 +142,6 @@ impl Services {
                 .notifier_builder()
                 .create()
                 .map_err(e("wake notifier"))?,
-            loan_allocations: Default::default(),
         })
     }
 
@@ -180,7 +163,6 @@ impl Services {
                 .listener_builder()
                 .create()
                 .map_err(e("wake listener"))?,
-            loan_allocations: Default::default(),
         })
     }
 
@@ -199,15 +181,13 @@ pub struct PlantPorts {
     pub command: Subscriber<ipc::Service, TorqueCommand, ()>,
     /// Wakes the controller.
     pub wake: Notifier<ipc::Service>,
-    /// Heap allocations made inside iceoryx2's `loan_uninit`.
-    pub loan_allocations: std::cell::Cell<u64>,
 }
 
 impl PlantPorts {
     /// Publishes one state through a loan (written in place, no copy) and notifies.
     #[inline]
     pub fn publish(&self, s: PlantState) -> Result<(), IpcError> {
-        let sample = loan(&self.state, &self.loan_allocations)?;
+        let sample = self.state.loan_uninit().map_err(e("loan"))?;
         sample.write_payload(s).send().map_err(e("send"))?;
         // A dropped notification is harmless: the controller drains by sequence number.
         let _ = self.wake.notify();
@@ -223,15 +203,13 @@ pub struct ControllerPorts {
     pub command: Publisher<ipc::Service, TorqueCommand, ()>,
     /// Woken by the plant.
     pub wake: Listener<ipc::Service>,
-    /// Heap allocations made inside iceoryx2's `loan_uninit`.
-    pub loan_allocations: std::cell::Cell<u64>,
 }
 
 impl ControllerPorts {
     /// Publishes one command through a loan.
     #[inline]
     pub fn publish(&self, c: TorqueCommand) -> Result<(), IpcError> {
-        let sample = loan(&self.command, &self.loan_allocations)?;
+        let sample = self.command.loan_uninit().map_err(e("loan"))?;
         sample.write_payload(c).send().map_err(e("send"))?;
         Ok(())
     }

@@ -70,10 +70,13 @@ pub struct PlantReport {
     pub miss_ticks: Vec<u64>,
     /// CPU time of the plant process, s (user, system).
     pub cpu_s: [f64; 2],
-    /// Heap allocations on the loop thread after start-up (tick 0), all causes.
+    /// Calls into the system heap on the loop thread after start-up (tick 0).
     pub loop_allocations: u64,
-    /// Of those, made inside iceoryx2 0.10's `Publisher::loan_uninit` (one `Arc` per loan).
-    pub iceoryx2_loan_allocations: u64,
+    /// Small allocations served from the start-up pool instead (iceoryx2 0.10's `Rc` per
+    /// loan).
+    pub pool_allocations: u64,
+    /// Times the pool was empty (0: it never fell back to the heap).
+    pub pool_exhausted: u64,
     /// Warnings from real-time settings that were not permitted.
     pub warnings: Vec<String>,
     /// Wake-up lateness histogram buckets (µs upper bound, count).
@@ -140,7 +143,8 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     // Counted from the end of tick 0: the first publish and receive set up iceoryx2's
     // connections (about 140 allocations), which is start-up.
     let mut allocs_before = u64::MAX;
-    let mut loans_before = 0;
+    let mut pool_before = 0;
+    alloc_count::use_pool(true);
     let mut next = now_ns() + period;
     for k in 0..ticks {
         sleep_until(next);
@@ -261,7 +265,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         counts.ticks += 1;
         if k == 0 {
             allocs_before = alloc_count::this_thread();
-            loans_before = ports.loan_allocations.get();
+            pool_before = alloc_count::pool_allocations();
         }
         if let Err(d) = advanced {
             status = Status::Diverged(d);
@@ -270,7 +274,8 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         next += period;
     }
     let loop_allocations = alloc_count::this_thread().saturating_sub(allocs_before);
-    let iceoryx2_loan_allocations = ports.loan_allocations.get() - loans_before;
+    let pool_allocations = alloc_count::pool_allocations() - pool_before;
+    alloc_count::use_pool(false);
 
     // Tell the controller the run is over (a few times: a sample can be missed while it exits).
     let end = PlantState::new(
@@ -318,7 +323,8 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         miss_ticks,
         cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
         loop_allocations,
-        iceoryx2_loan_allocations,
+        pool_allocations,
+        pool_exhausted: alloc_count::pool_exhausted(),
         warnings,
         lateness_buckets: lateness.buckets(),
         round_trip_buckets: round_trip.buckets(),
