@@ -52,6 +52,26 @@ for t in "${TARGETS[@]}"; do
   "${build[@]}" -p armloop-controller --target "$t" --target-dir target/firmware
 done
 
+say "code size of the controller step per target (firmware/size-probe)"
+for t in "${TARGETS[@]}"; do
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet)
+  readelf -sW "firmware/size-probe/target/$t/release/libarmloop_size_probe.a" | python3 -c '
+import sys
+t = sys.argv[1]
+size = {"f32": 0, "f64": 0}
+for line in sys.stdin:
+    f = line.split()
+    if len(f) < 8 or f[3] != "FUNC" or "armloop" not in f[7]:
+        continue
+    name, n = f[7], int(f[2])
+    if name == "armloop_step_f32" or any(k in name for k in ("Inversef", "Controllerf", "Trigf", "realf")):
+        size["f32"] += n
+    elif name == "armloop_step_f64" or any(k in name for k in ("Inversed", "Controllerd", "Trigd", "reald")):
+        size["f64"] += n
+print("step code size %s: f32 %d B, f64 %d B (armloop functions only; libm and soft-float helpers not counted)" % (t, size["f32"], size["f64"]))
+' "$t"
+done
+
 say "golden vectors from the host"
 mkdir -p firmware/golden
 (unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs)
