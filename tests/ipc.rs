@@ -106,6 +106,14 @@ fn service() -> String {
     format!("armloop/test-{}-{nanos}", std::process::id())
 }
 
+/// A scenario file, a fresh service prefix and an output directory, as the CLI takes them.
+fn setup(dir: &Path, duration: f64, extra: &str) -> (String, String, PathBuf, String) {
+    let sc = scenario(dir, duration, extra);
+    let out = dir.join("out");
+    let out_s = out.to_str().unwrap().to_string();
+    (sc.to_str().unwrap().to_string(), service(), out, out_s)
+}
+
 fn check_accounting(t: &serde_json::Value, ticks: u64) {
     let c = &t["counts"];
     assert_eq!(c["ticks"], ticks, "{t}");
@@ -225,14 +233,11 @@ fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
     // re-arms even while this VM stalls (the default is 100 on-time ticks).
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(
+    let (sc_s, svc, out, out_s) = setup(
         dir.path(),
         6.0,
         "[realtime]\ndeadline = 1.0\nmax_consecutive_misses = 20\nrearm_ticks = 10\n",
     );
-    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
-    let out = dir.path().join("out");
-    let out_s = out.to_str().unwrap().to_string();
     let ctl_args = [
         "controller",
         &sc_s,
@@ -285,7 +290,7 @@ fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
             .collect::<Vec<_>>()
             .join(",")
     };
-    let first_run_start = (miss0..log.len())
+    let first_run_start = (miss0..log.len().saturating_sub(20))
         .find(|&i| (i..i + 20).all(|j| ticks[j].split(',').nth(5) == Some("true")));
     if let Some(i) = first_run_start {
         assert_eq!(tau(i), tau(i + 10), "torque not held during misses");
@@ -296,10 +301,7 @@ fn killed_controller_gives_hold_then_safe_stop_and_a_restart_rearms() {
 fn killed_plant_lets_the_controller_exit_cleanly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(dir.path(), 10.0, "");
-    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
-    let out = dir.path().join("out");
-    let out_s = out.to_str().unwrap().to_string();
+    let (sc_s, svc, out, out_s) = setup(dir.path(), 10.0, "");
     let ctl = spawn(&[
         "controller",
         &sc_s,
@@ -325,10 +327,7 @@ fn killed_plant_lets_the_controller_exit_cleanly() {
 fn shared_memory_of_a_killed_run_does_not_break_the_next() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(dir.path(), 1.0, "");
-    let (sc_s, svc) = (sc.to_str().unwrap().to_string(), service());
-    let out = dir.path().join("out");
-    let out_s = out.to_str().unwrap().to_string();
+    let (sc_s, svc, out, out_s) = setup(dir.path(), 1.0, "");
     // Kill both mid-run: their nodes and ports stay behind in shared memory.
     let mut c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
     let mut p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
