@@ -371,3 +371,23 @@ fn bad_scenarios_and_flags_give_a_clear_error() {
         );
     }
 }
+
+#[test]
+fn a_refused_realtime_setting_warns_and_strict_makes_it_an_error() {
+    // CPU 4000 does not exist here: the affinity call is refused.
+    let o = output(&["floor", "--seconds", "0.05", "--cpu", "4000"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: CPU affinity 4000 not applied"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("wake-ups"));
+    let o = output(&["floor", "--seconds", "0.05", "--cpu", "4000", "--strict"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("error") && err.contains("CPU affinity 4000"),
+        "{err}"
+    );
+}
