@@ -6,7 +6,8 @@
 //!   sample), then drain the subscriber;
 //! - `poll`: busy-poll the subscriber (lowest latency, one core at 100 %);
 //! - `hybrid`: sleep (absolute, CLOCK_MONOTONIC) until `guard` before the next expected sample,
-//!   then busy-poll: polling latency at a fraction of the CPU.
+//!   widened by the recent peak of the thread's own oversleep, then busy-poll: polling latency
+//!   at a fraction of the CPU.
 use crate::alloc_count;
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::{Precision, Scenario};
@@ -98,6 +99,7 @@ fn run_with<T: Real>(
     let timeout = (opts.plant_timeout * 1e9) as u64;
     let guard = opts.guard_us * 1000;
 
+    let mut oversleep_peak = 0.0f64;
     let mut compute = Latency::default();
     let mut pickup = Latency::default();
     let mut steps = 0u64;
@@ -111,7 +113,17 @@ fn run_with<T: Real>(
     loop {
         // Wait for the next state.
         if opts.wait == WaitStrategy::Hybrid && last_seq.is_some() {
-            sleep_until((last_publish + period).saturating_sub(guard));
+            // Wake `guard` before the expected sample, widened by how late this thread's own
+            // wake-ups have recently been (a peak that decays by 10 % a period, capped at a
+            // quarter period), so that a burst of late wake-ups does not make the controller
+            // miss the samples it slept for, without polling for long after the burst.
+            let widen = (oversleep_peak as u64).min(period / 4);
+            let target = (last_publish + period).saturating_sub(guard + widen);
+            if target > now_ns() {
+                sleep_until(target);
+                let late = now_ns().saturating_sub(target) as f64;
+                oversleep_peak = (oversleep_peak * 0.9).max(late);
+            }
         }
         let state: PlantState = loop {
             let (newest, n) = ports.newest_state()?;
