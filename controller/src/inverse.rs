@@ -85,10 +85,16 @@ impl<T: Real> GuardedInverse<T> {
         r: &SVector<T, N>,
     ) -> (SVector<T, N>, bool) {
         let (y, det) = eliminate(j, r);
-        let h = Self::ratio_of(j, det);
-        if h >= self.ratio_min && y.iter().all(|v| v.is_finite()) {
+        // h ≥ ratio_min, compared squared so that the common, regular case takes no sqrt.
+        let mut cols2 = T::one();
+        for c in j.column_iter() {
+            cols2 *= c.norm_squared();
+        }
+        let regular = cols2 > T::zero() && det * det >= self.ratio_min * self.ratio_min * cols2;
+        if regular && y.iter().all(|v| v.is_finite()) {
             return (y, false);
         }
+        let h = Self::ratio_of(j, det);
         let fade = T::one() - (h / self.ratio_min).min(T::one());
         let s2 = j.norm_squared() / T::lit(N as f64);
         let mu2 = self.damping * self.damping * s2 * fade * fade;
