@@ -242,6 +242,24 @@ type Series = (
     fn(&[f64; 2]) -> f64,
 );
 
+/// The legend box both plots use.
+fn draw_legend<'a, DB, CT>(
+    chart: &mut plotters::chart::ChartContext<'a, DB, CT>,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB: plotters::prelude::DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+{
+    use plotters::prelude::*;
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
+
 /// Draws the error against time (x, y and |e|) as SVG, like the paper's Figs 4–8.
 pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io::Result<()> {
     use plotters::prelude::*;
@@ -283,11 +301,7 @@ pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io:
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()?;
+        draw_legend(&mut chart)?;
         root.present()?;
         Ok(())
     };
@@ -355,11 +369,7 @@ pub fn write_latency_plot(
                 .label(*name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()?;
+        draw_legend(&mut chart)?;
         root.present()?;
         Ok(())
     };

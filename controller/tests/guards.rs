@@ -18,6 +18,16 @@ fn measurement(arm: &TwoLink<f64>, q: V2, qd: V2) -> Measurement<f64, 2, 2> {
     m
 }
 
+/// The paper's scalar error k = 0.6 with Kp = 100, Kv = 20.
+fn scalar_k06(arm: TwoLink<f64>, law: Law<f64>) -> Controller<f64, TwoLink<f64>, 2> {
+    Controller::new(
+        arm,
+        JacobianModel::Scalar { k: 0.6 },
+        law,
+        Gains::uniform(100.0, 20.0),
+    )
+}
+
 fn laws() -> [Law<f64>; 2] {
     [
         Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
@@ -29,12 +39,7 @@ fn laws() -> [Law<f64>; 2] {
 fn singular_configuration_gives_a_finite_flagged_torque() {
     let arm = TwoLink::paper();
     for law in laws() {
-        let c = Controller::new(
-            arm,
-            JacobianModel::Scalar { k: 0.6 },
-            law,
-            Gains::uniform(100.0, 20.0),
-        );
+        let c = scalar_k06(arm, law);
         for q2 in [0.0, 1e-9, std::f64::consts::PI, -1e-3] {
             let mut s = ControllerState::new();
             let m = measurement(&arm, V2::new(0.4, q2), V2::new(0.2, -0.1));
@@ -122,12 +127,7 @@ fn non_finite_inputs_give_gravity_compensation_and_an_error() {
     let arm = TwoLink::paper();
     let q = V2::new(0.4, 1.1);
     for law in laws() {
-        let c = Controller::new(
-            arm,
-            JacobianModel::Scalar { k: 0.6 },
-            law,
-            Gains::uniform(100.0, 20.0),
-        );
+        let c = scalar_k06(arm, law);
         let good = measurement(&arm, q, V2::new(0.1, 0.1));
         let r = Trajectory::Hold { point: good.x }.sample(0.0);
         let cases: [(&str, Spoil); 4] = [
