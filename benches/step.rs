@@ -1,45 +1,86 @@
-//! Benchmarks of the hot path: one controller step (each law, f32 and f64) and one plant step
-//! (one 1 ms control period: 10 RK4 substeps and a sensor reading).
+//! Benchmarks of the hot path, per arm and precision: FK + J, RNEA (h), CRBA (M), one
+//! controller step for each law, and one plant step (one control period: the scenario's RK4
+//! substeps and a sensor reading).
 //!
 //! `cargo bench --bench step`
 #![allow(missing_docs)]
-use armloop::sim::ScenarioController;
+use armloop::arms::{self, ArmModel, Arms, Visit};
+use armloop::scenario::{LawKind, Precision};
 use armloop::Scenario;
-use armloop_shared::Real;
+use armloop_shared::{Kinematics, Measurement, Real, SerialArm};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
+use std::path::Path;
 
-fn scenario(law: &str, precision: &str) -> Scenario {
-    Scenario::parse(&format!(
-        "duration = 2.0\n[jacobian_error]\nkind = \"scalar\"\nk = 0.6\n[controller]\nlaw = \"{law}\"\n\
-         kp = [100.0, 100.0]\nkv = [20.0, 20.0]\nprecision = \"{precision}\"\n\
-         [trajectory]\nkind = \"circle\"\ncenter = [0.0, 5.0]\nradius = 0.5\nperiod = 6.28\n\
-         [start]\noffset = [0.3, -0.3]\n"
-    ))
-    .unwrap()
+const ARMS: [(&str, &str); 3] = [
+    ("two_link", "scenarios/default.toml"),
+    ("ur5", "scenarios/ur5-position.toml"),
+    ("panda", "scenarios/panda-circle.toml"),
+];
+
+fn load(path: &str) -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
 }
+
+struct Bench<'a>(&'a mut Criterion, &'a str);
 
 /// Measurements from the first 500 ms of a closed-loop run, so the inputs are realistic.
-fn inputs(sc: &Scenario) -> Vec<armloop_shared::Measurement<f64, 2, 2>> {
-    armloop::sim::simulate(sc)
-        .unwrap()
-        .records
-        .iter()
-        .take(500)
-        .map(|r| r.meas)
-        .collect()
+fn inputs<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+) -> Vec<Measurement<f64, N, D>> {
+    let mut p = armloop::sim::plant(sc, arms);
+    let mut c = armloop::sim::scenario_controller::<f64, A, N, D>(sc, arms);
+    let mut out = Vec::new();
+    for _ in 0..500 {
+        let m = p.measure().unwrap();
+        let (_, o) = c.step(&m);
+        out.push(m);
+        p.advance(&o.tau).unwrap();
+    }
+    out
 }
 
-fn bench_controller<T: Real>(c: &mut Criterion, precision: &str) {
-    for law in ["paper", "naive", "exact"] {
-        let sc = scenario(law, precision);
-        let meas: Vec<_> = inputs(&sc).iter().map(|m| m.cast::<T>()).collect();
-        let ctl = sc.controller::<T>();
-        let traj = sc.trajectory::<T>();
+fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    c: &mut Criterion,
+    name: &str,
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    meas: &[Measurement<f64, N, D>],
+) {
+    let precision = if T::lit(0.1).to_f64() == 0.1 {
+        "f64"
+    } else {
+        "f32"
+    };
+    let meas: Vec<Measurement<T, N, D>> = meas.iter().map(|m| m.cast::<T>()).collect();
+    for (law, kind) in [
+        ("paper", LawKind::Paper),
+        ("naive", LawKind::Naive),
+        ("exact", LawKind::Exact),
+    ] {
+        let mut s = sc.clone();
+        s.controller.law = kind;
+        s.controller.precision = if precision == "f64" {
+            Precision::F64
+        } else {
+            Precision::F32
+        };
+        // `exact` linearises with the plant's own model.
+        let a = if kind == LawKind::Exact {
+            Arms {
+                model: arms.plant,
+                ..*arms
+            }
+        } else {
+            *arms
+        };
+        let ctl = arms::controller::<T, A, N, D>(&s, &a);
+        let traj = arms::trajectory::<T, D>(&s);
         let refs: Vec<_> = meas.iter().map(|m| traj.sample(m.t)).collect();
         let mut state = armloop_controller::ControllerState::new();
         let mut i = 0usize;
-        c.bench_function(&format!("controller_step/{law}/{precision}"), |b| {
+        c.bench_function(&format!("controller_step/{name}/{law}/{precision}"), |b| {
             b.iter(|| {
                 i = (i + 1) % meas.len();
                 black_box(ctl.step(&mut state, black_box(&meas[i]), black_box(&refs[i])))
@@ -48,10 +89,74 @@ fn bench_controller<T: Real>(c: &mut Criterion, precision: &str) {
     }
 }
 
-fn controller_step(c: &mut Criterion) {
-    // Baseline measured in the same run: the two sin/cos pairs every step needs (q1 and q2;
-    // q1 + q2 comes from the angle-sum identities), so the report can separate the trig floor
-    // from the rest of the step on this noisy, shared machine.
+impl Visit for Bench<'_> {
+    type Out = ();
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) {
+        let (c, name) = (self.0, self.1);
+        let meas = inputs(sc, &arms);
+        let arm = arms.plant;
+        let mut i = 0usize;
+        c.bench_function(&format!("kinematics/{name}/f64"), |b| {
+            b.iter(|| {
+                i = (i + 1) % meas.len();
+                let m = &meas[i];
+                black_box(Kinematics::<f64, N, D>::kinematics(
+                    &arm,
+                    black_box(&m.q),
+                    black_box(&m.qd),
+                ))
+            })
+        });
+        c.bench_function(&format!("rnea_bias/{name}/f64"), |b| {
+            b.iter(|| {
+                i = (i + 1) % meas.len();
+                let m = &meas[i];
+                black_box(arm.bias(black_box(&m.q), black_box(&m.qd)))
+            })
+        });
+        c.bench_function(&format!("crba_mass/{name}/f64"), |b| {
+            b.iter(|| {
+                i = (i + 1) % meas.len();
+                black_box(arm.mass_matrix(black_box(&meas[i].q)))
+            })
+        });
+        c.bench_function(&format!("terms/{name}/f64"), |b| {
+            b.iter(|| {
+                i = (i + 1) % meas.len();
+                let m = &meas[i];
+                black_box(SerialArm::<f64, N, D>::terms(
+                    &arm,
+                    black_box(&m.q),
+                    black_box(&m.qd),
+                ))
+            })
+        });
+        controller::<f64, A, N, D>(c, name, sc, &arms, &meas);
+        controller::<f32, A, N, D>(c, name, sc, &arms, &meas);
+        let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, &arms);
+        let mut plant = armloop::sim::plant(sc, &arms);
+        let m = plant.measure().unwrap();
+        let (_, out) = ctl.step(&m);
+        c.bench_function(&format!("plant_step/{name}/f64"), |b| {
+            b.iter_batched_ref(
+                || plant.clone(),
+                |p| {
+                    p.advance(black_box(&out.tau)).unwrap();
+                    black_box(p.measure().unwrap())
+                },
+                BatchSize::SmallInput,
+            )
+        });
+    }
+}
+
+fn baseline(c: &mut Criterion) {
+    // Baseline measured in the same run: the two sin/cos pairs every 2-link step needs, so the
+    // report can separate the trig floor from the rest of the step on this noisy machine.
     let angles: Vec<(f64, f64)> = (0..500)
         .map(|k| (0.001 * k as f64, 1.9 - 0.001 * k as f64))
         .collect();
@@ -63,27 +168,14 @@ fn controller_step(c: &mut Criterion) {
             black_box((a.sincos(), q.sincos()))
         })
     });
-    bench_controller::<f64>(c, "f64");
-    bench_controller::<f32>(c, "f32");
 }
 
-fn plant_step(c: &mut Criterion) {
-    let sc = scenario("paper", "f64");
-    let mut ctl = ScenarioController::<f64>::new(&sc);
-    let mut plant = armloop::sim::plant(&sc).unwrap();
-    let m = plant.measure().unwrap();
-    let (_, out) = ctl.step(&m);
-    c.bench_function("plant_step/rk4x10+sensor/f64", |b| {
-        b.iter_batched_ref(
-            || plant.clone(),
-            |p| {
-                p.advance(black_box(&out.tau)).unwrap();
-                black_box(p.measure().unwrap())
-            },
-            BatchSize::SmallInput,
-        )
-    });
+fn per_arm(c: &mut Criterion) {
+    for (name, path) in ARMS {
+        let sc = load(path);
+        arms::dispatch(&sc, Bench(c, name)).unwrap();
+    }
 }
 
-criterion_group!(benches, controller_step, plant_step);
+criterion_group!(benches, baseline, per_arm);
 criterion_main!(benches);

@@ -1,8 +1,10 @@
 //! Golden vectors for the firmware: closed-loop inputs recorded on the host and the host's f32
 //! controller outputs, written as Rust source with every float as its bit pattern.
+use crate::arms::{controller, trajectory, two_link_arms};
 use crate::scenario::{LawKind, Scenario};
-use crate::sim::{plant, ScenarioController};
+use crate::sim::{plant, scenario_controller};
 use armloop_controller::Law;
+use armloop_shared::TwoLink;
 use std::fmt::Write;
 
 /// Ticks recorded per law.
@@ -35,7 +37,8 @@ pub fn generate() -> String {
         ("EXACT", LawKind::Exact),
     ] {
         let sc = scenario(law);
-        let ctl = sc.controller::<f32>();
+        let arms = two_link_arms(&sc).expect("default scenario is valid");
+        let ctl = controller::<f32, TwoLink<f64>, 2, 2>(&sc, &arms);
         let lambda = match ctl.law {
             Law::Paper(p) => p.relaxation,
             Law::ComputedTorque(_) => 0.0,
@@ -54,9 +57,9 @@ pub fn generate() -> String {
             bits(&[ctl.inverse.ratio_min]),
             bits(&[ctl.inverse.damping]),
         );
-        let mut p = plant(&sc).expect("default scenario is valid");
-        let mut c = ScenarioController::<f32>::new(&sc);
-        let traj = sc.trajectory::<f32>();
+        let mut p = plant(&sc, &arms);
+        let mut c = scenario_controller::<f32, TwoLink<f64>, 2, 2>(&sc, &arms);
+        let traj = trajectory::<f32, 2>(&sc);
         let _ = writeln!(s, "const {name}: [Tick; {TICKS}] = [");
         for _ in 0..TICKS {
             let m = p.measure().expect("no divergence");

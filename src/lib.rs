@@ -5,6 +5,7 @@
 #![deny(missing_docs)]
 
 pub mod alloc_count;
+pub mod arms;
 pub mod golden;
 pub mod ipc;
 pub mod paper_cases;

@@ -460,14 +460,13 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
     let n = &s.norm;
     println!("{}: {}", sc.name, s.status);
     println!(
-        "  |e(0)| = {:.4} m, overshoot {:.4} m{}, 2 % settling {}, RMS(last 1 s) {:.3e} m, max|tau| = [{:.1}, {:.1}] N·m",
+        "  |e(0)| = {:.4} m, overshoot {:.4} m{}, 2 % settling {}, RMS(last 1 s) {:.3e} m, max|tau| = {:.1?} N·m",
         n.initial,
         n.overshoot,
         n.overshoot_time.map(|t| format!(" at {t:.3} s")).unwrap_or_default(),
         n.settling_time.map(|t| format!("{t:.3} s")).unwrap_or_else(|| "not reached".into()),
         n.rms_last_second,
-        s.max_abs_tau[0],
-        s.max_abs_tau[1],
+        s.max_abs_tau,
     );
     println!(
         "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg",

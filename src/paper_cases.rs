@@ -99,8 +99,8 @@ pub fn case_scenario(base: &Scenario, case: usize, reading: Reading, law: usize)
     sc.controller.law = LAWS[law].1;
     sc.controller.literal = LAWS[law].2;
     sc.controller.relaxation = None;
-    sc.controller.kp = [kp; 2];
-    sc.controller.kv = [kv; 2];
+    sc.controller.kp = crate::scenario::Many::List(vec![kp; 2]);
+    sc.controller.kv = crate::scenario::Many::List(vec![kv; 2]);
     sc.name = format!(
         "case{}-{}-{}",
         case + 1,

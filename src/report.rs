@@ -1,5 +1,6 @@
-//! What a run writes: the per-tick CSV, `summary.json` and the error plot.
+//! What a run writes: the per-tick CSV, `summary.json` and the error plot, for any arm.
 use armloop_plant::{RunResult, Status, TickRecord};
+use armloop_shared::task_error;
 use serde::Serialize;
 use std::io::Write;
 use std::path::Path;
@@ -23,6 +24,101 @@ pub struct AxisSummary {
     pub max_abs: f64,
 }
 
+/// One logged tick of any arm: the measurement, the reference, the task error and the torque.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Tick index.
+    pub k: u64,
+    /// Simulated time, s.
+    pub t: f64,
+    /// q, q̇, q̈ (N each).
+    pub q: Vec<f64>,
+    /// q̇.
+    pub qd: Vec<f64>,
+    /// q̈.
+    pub qdd: Vec<f64>,
+    /// X, Ẋ, Ẍ (D each).
+    pub x: Vec<f64>,
+    /// Ẋ.
+    pub xd: Vec<f64>,
+    /// Ẍ.
+    pub xdd: Vec<f64>,
+    /// Xd.
+    pub reference: Vec<f64>,
+    /// The task error e(Xd, X).
+    pub e: Vec<f64>,
+    /// τ (N).
+    pub tau: Vec<f64>,
+    /// Controller flags.
+    pub flags: u16,
+}
+
+impl Row {
+    /// The row of a typed record.
+    pub fn of<const N: usize, const D: usize>(r: &TickRecord<f64, N, D>) -> Self {
+        let v = |s: &[f64]| s.to_vec();
+        let m = &r.meas;
+        Self {
+            k: r.k,
+            t: m.t,
+            q: v(m.q.as_slice()),
+            qd: v(m.qd.as_slice()),
+            qdd: v(m.qdd.as_slice()),
+            x: v(m.x.as_slice()),
+            xd: v(m.xd.as_slice()),
+            xdd: v(m.xdd.as_slice()),
+            reference: v(r.out.reference.as_slice()),
+            e: v(task_error(&r.out.reference, &m.x).as_slice()),
+            tau: v(r.out.tau.as_slice()),
+            flags: r.out.flags,
+        }
+    }
+
+    /// |e| of the position part (the first min(D, 3) axes), m.
+    pub fn position_error(&self) -> f64 {
+        self.e.iter().take(3).map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// The orientation error angle of a pose task, rad (0 for other tasks).
+    pub fn orientation_error(&self) -> f64 {
+        self.e.iter().skip(3).map(|v| v * v).sum::<f64>().sqrt()
+    }
+}
+
+/// A run of any arm: its rows and how it ended.
+#[derive(Clone, Debug)]
+pub struct Log {
+    /// Joints.
+    pub n: usize,
+    /// Task dimensions.
+    pub d: usize,
+    /// One row per completed tick.
+    pub rows: Vec<Row>,
+    /// Ok, or where it diverged.
+    pub status: Status,
+}
+
+impl Log {
+    /// The log of a typed run.
+    pub fn of<const N: usize, const D: usize>(run: &RunResult<f64, N, D>) -> Self {
+        Self {
+            n: N,
+            d: D,
+            rows: run.records.iter().map(Row::of).collect(),
+            status: run.status,
+        }
+    }
+}
+
+/// The names of the task axes: x, y (planar); x, y, z (position); x, y, z, rx, ry, rz (pose).
+pub fn axis_names(d: usize) -> &'static [&'static str] {
+    match d {
+        2 => &["x", "y"],
+        3 => &["x", "y", "z"],
+        _ => &["x", "y", "z", "rx", "ry", "rz"],
+    }
+}
+
 /// The figures of a run.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Summary {
@@ -34,14 +130,14 @@ pub struct Summary {
     pub ok: bool,
     /// Simulated time covered by the records, s.
     pub duration: f64,
-    /// Error along x.
-    pub x: AxisSummary,
-    /// Error along y.
-    pub y: AxisSummary,
-    /// The vector error.
+    /// Error along each task axis, named as [`axis_names`] names them.
+    pub axes: Vec<(String, AxisSummary)>,
+    /// The position error as a vector (for a pose: its position part), m.
     pub norm: AxisSummary,
+    /// For a pose task: the orientation error angle, rad.
+    pub orientation: Option<AxisSummary>,
     /// Largest |τ| per joint, N·m.
-    pub max_abs_tau: [f64; 2],
+    pub max_abs_tau: Vec<f64>,
     /// Ticks with each controller flag: singular, saturated, fallback.
     pub flagged_ticks: FlagCounts,
 }
@@ -55,13 +151,6 @@ pub struct FlagCounts {
     pub saturated: u64,
     /// Fallback output after a non-finite input or output.
     pub fallback: u64,
-}
-
-fn error_of(r: &TickRecord<f64, 2>) -> [f64; 2] {
-    [
-        r.out.reference[0] - r.meas.x[0],
-        r.out.reference[1] - r.meas.x[1],
-    ]
 }
 
 /// Settling band: 2 % of the initial error norm, or 1 mm when the run starts on the reference.
@@ -115,22 +204,22 @@ fn axis_summary(t: &[f64], e: &[f64], signed_ref: f64, band: f64) -> AxisSummary
 }
 
 /// Computes the summary of a run.
-pub fn summarize(name: &str, run: &RunResult<f64, 2>) -> Summary {
-    let t: Vec<f64> = run.records.iter().map(|r| r.meas.t).collect();
-    let e: Vec<[f64; 2]> = run.records.iter().map(error_of).collect();
-    let e0 = e.first().copied().unwrap_or([0.0; 2]);
-    let n0 = (e0[0] * e0[0] + e0[1] * e0[1]).sqrt();
+pub fn summarize(name: &str, run: &Log) -> Summary {
+    let t: Vec<f64> = run.rows.iter().map(|r| r.t).collect();
+    let p = run.d.min(3);
+    let e0: Vec<f64> = run
+        .rows
+        .first()
+        .map(|r| r.e.clone())
+        .unwrap_or(vec![0.0; run.d]);
+    let n0 = e0.iter().take(p).map(|v| v * v).sum::<f64>().sqrt();
     let b = band(n0);
-    let ex: Vec<f64> = e.iter().map(|v| v[0]).collect();
-    let ey: Vec<f64> = e.iter().map(|v| v[1]).collect();
-    let en: Vec<f64> = e
-        .iter()
-        .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
-        .collect();
+    let en: Vec<f64> = run.rows.iter().map(Row::position_error).collect();
     // Along the initial error direction: the vector analogue of a signed error.
     let ep: Vec<f64> = if n0 > 0.0 {
-        e.iter()
-            .map(|v| (v[0] * e0[0] + v[1] * e0[1]) / n0)
+        run.rows
+            .iter()
+            .map(|r| r.e.iter().zip(&e0).take(p).map(|(a, b)| a * b).sum::<f64>() / n0)
             .collect()
     } else {
         en.clone()
@@ -141,15 +230,28 @@ pub fn summarize(name: &str, run: &RunResult<f64, 2>) -> Summary {
     norm.settling_time = ns.settling_time;
     norm.rms_last_second = ns.rms_last_second;
     norm.max_abs = ns.max_abs;
-    let mut max_abs_tau = [0.0f64; 2];
+    let orientation = (run.d == 6).then(|| {
+        let eo: Vec<f64> = run.rows.iter().map(Row::orientation_error).collect();
+        let o0 = eo.first().copied().unwrap_or(0.0);
+        axis_summary(&t, &eo, 0.0, if o0 > 0.0 { 0.02 * o0 } else { 1e-3 })
+    });
+    let axes = axis_names(run.d)
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let e: Vec<f64> = run.rows.iter().map(|r| r.e[i]).collect();
+            (n.to_string(), axis_summary(&t, &e, e0[i], b))
+        })
+        .collect();
+    let mut max_abs_tau = vec![0.0f64; run.n];
     let mut flags = FlagCounts::default();
-    for r in &run.records {
-        for (m, tau) in max_abs_tau.iter_mut().zip(r.out.tau.iter()) {
+    for r in &run.rows {
+        for (m, tau) in max_abs_tau.iter_mut().zip(r.tau.iter()) {
             *m = m.max(tau.abs());
         }
-        flags.singular += u64::from(r.out.flags & 1 != 0);
-        flags.saturated += u64::from(r.out.flags & 2 != 0);
-        flags.fallback += u64::from(r.out.flags & 16 != 0);
+        flags.singular += u64::from(r.flags & 1 != 0);
+        flags.saturated += u64::from(r.flags & 2 != 0);
+        flags.fallback += u64::from(r.flags & 16 != 0);
     }
     let (status, ok) = match run.status {
         Status::Ok => ("ok".to_string(), true),
@@ -160,70 +262,54 @@ pub fn summarize(name: &str, run: &RunResult<f64, 2>) -> Summary {
         status,
         ok,
         duration: t.last().copied().unwrap_or(0.0),
-        x: axis_summary(&t, &ex, e0[0], b),
-        y: axis_summary(&t, &ey, e0[1], b),
+        axes,
         norm,
+        orientation,
         max_abs_tau,
         flagged_ticks: flags,
     }
 }
 
-/// One CSV row: every logged quantity of a tick, flat.
-#[derive(Serialize)]
-struct Row {
-    t: f64,
-    q1: f64,
-    q2: f64,
-    qd1: f64,
-    qd2: f64,
-    qdd1: f64,
-    qdd2: f64,
-    x1: f64,
-    x2: f64,
-    xd1: f64,
-    xd2: f64,
-    xdd1: f64,
-    xdd2: f64,
-    xref1: f64,
-    xref2: f64,
-    e1: f64,
-    e2: f64,
-    e_norm: f64,
-    tau1: f64,
-    tau2: f64,
-    flags: u16,
-}
-
-/// Writes the per-tick CSV.
-pub fn write_csv(path: &Path, run: &RunResult<f64, 2>) -> std::io::Result<()> {
+/// Writes the per-tick CSV: t, q1…, qd1…, qdd1…, x1…, xd1…, xdd1…, xref1…, e1…, e_norm, tau1…,
+/// flags. Floats are written as the shortest decimal that parses back to the same bits.
+pub fn write_csv(path: &Path, run: &Log) -> std::io::Result<()> {
     let mut w = csv::Writer::from_path(path)?;
-    for r in &run.records {
-        let m = &r.meas;
-        let e = error_of(r);
-        w.serialize(Row {
-            t: m.t,
-            q1: m.q[0],
-            q2: m.q[1],
-            qd1: m.qd[0],
-            qd2: m.qd[1],
-            qdd1: m.qdd[0],
-            qdd2: m.qdd[1],
-            x1: m.x[0],
-            x2: m.x[1],
-            xd1: m.xd[0],
-            xd2: m.xd[1],
-            xdd1: m.xdd[0],
-            xdd2: m.xdd[1],
-            xref1: r.out.reference[0],
-            xref2: r.out.reference[1],
-            e1: e[0],
-            e2: e[1],
-            e_norm: (e[0] * e[0] + e[1] * e[1]).sqrt(),
-            tau1: r.out.tau[0],
-            tau2: r.out.tau[1],
-            flags: r.out.flags,
-        })
-        .map_err(std::io::Error::other)?;
+    let mut head = vec!["t".to_string()];
+    for (name, len) in [
+        ("q", run.n),
+        ("qd", run.n),
+        ("qdd", run.n),
+        ("x", run.d),
+        ("xd", run.d),
+        ("xdd", run.d),
+        ("xref", run.d),
+        ("e", run.d),
+    ] {
+        head.extend((1..=len).map(|i| format!("{name}{i}")));
+    }
+    head.push("e_norm".into());
+    head.extend((1..=run.n).map(|i| format!("tau{i}")));
+    head.push("flags".into());
+    w.write_record(&head)?;
+    let mut buf = ryu::Buffer::new();
+    let mut rec: Vec<String> = Vec::with_capacity(head.len());
+    for r in &run.rows {
+        rec.clear();
+        let mut put = |x: f64| {
+            rec.push(if x.is_finite() {
+                buf.format_finite(x).to_string()
+            } else {
+                x.to_string()
+            })
+        };
+        put(r.t);
+        for v in [&r.q, &r.qd, &r.qdd, &r.x, &r.xd, &r.xdd, &r.reference, &r.e] {
+            v.iter().for_each(|x| put(*x));
+        }
+        put(r.position_error());
+        r.tau.iter().for_each(|x| put(*x));
+        rec.push(r.flags.to_string());
+        w.write_record(&rec)?;
     }
     w.flush()
 }
@@ -234,13 +320,6 @@ pub fn write_summary(path: &Path, s: &Summary) -> std::io::Result<()> {
     serde_json::to_writer_pretty(&mut f, s).map_err(std::io::Error::other)?;
     writeln!(f)
 }
-
-/// A plotted curve: its label, colour and what it takes from the error vector.
-type Series = (
-    &'static str,
-    plotters::style::RGBColor,
-    fn(&[f64; 2]) -> f64,
-);
 
 /// The legend box both plots use.
 fn draw_legend<'a, DB, CT>(
@@ -260,20 +339,19 @@ where
     Ok(())
 }
 
-/// Draws the error against time (x, y and |e|) as SVG, like the paper's Figs 4–8.
-pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io::Result<()> {
+/// Draws the position error against time (each position axis and |e|) as SVG, like the
+/// paper's Figs 4–8.
+pub fn write_plot(path: &Path, title: &str, run: &Log) -> std::io::Result<()> {
     use plotters::prelude::*;
-    let pts: Vec<(f64, [f64; 2])> = run
-        .records
-        .iter()
-        .map(|r| (r.meas.t, error_of(r)))
-        .collect();
-    let t_end = pts.last().map(|p| p.0).unwrap_or(1.0).max(1e-3);
+    let p = run.d.min(3);
+    let t_end = run.rows.last().map(|r| r.t).unwrap_or(1.0).max(1e-3);
     let (mut lo, mut hi) = (0.0f64, 0.0f64);
-    for (_, e) in &pts {
-        let n = (e[0] * e[0] + e[1] * e[1]).sqrt();
-        lo = lo.min(e[0]).min(e[1]);
-        hi = hi.max(e[0]).max(e[1]).max(n);
+    for r in &run.rows {
+        for v in r.e.iter().take(p) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+        hi = hi.max(r.position_error());
     }
     let pad = 0.05 * (hi - lo).max(1e-6);
     let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
@@ -290,17 +368,24 @@ pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io:
             .x_desc("t [s]")
             .y_desc("position error [m]")
             .draw()?;
-        let series: [Series; 3] = [
-            ("e_x", BLUE, |e| e[0]),
-            ("e_y", RED, |e| e[1]),
-            ("|e|", BLACK, |e| (e[0] * e[0] + e[1] * e[1]).sqrt()),
-        ];
-        for (name, color, f) in series {
+        let colors = [BLUE, RED, GREEN];
+        for (i, name) in axis_names(run.d).iter().take(p).enumerate() {
+            let color = colors[i];
             chart
-                .draw_series(LineSeries::new(pts.iter().map(|(t, e)| (*t, f(e))), color))?
-                .label(name)
+                .draw_series(LineSeries::new(
+                    run.rows.iter().map(|r| (r.t, r.e[i])),
+                    color,
+                ))?
+                .label(format!("e_{name}"))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
+        chart
+            .draw_series(LineSeries::new(
+                run.rows.iter().map(|r| (r.t, r.position_error())),
+                BLACK,
+            ))?
+            .label("|e|")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         draw_legend(&mut chart)?;
         root.present()?;
         Ok(())
@@ -309,7 +394,7 @@ pub fn write_plot(path: &Path, title: &str, run: &RunResult<f64, 2>) -> std::io:
 }
 
 /// Writes the CSV, the summary and the plot of a run into `dir`.
-pub fn write_all(dir: &Path, name: &str, run: &RunResult<f64, 2>) -> std::io::Result<Summary> {
+pub fn write_all(dir: &Path, name: &str, run: &Log) -> std::io::Result<Summary> {
     std::fs::create_dir_all(dir)?;
     let s = summarize(name, run);
     write_csv(&dir.join("log.csv"), run)?;

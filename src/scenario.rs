@@ -1,13 +1,40 @@
 //! Scenario files (TOML): parsing, validation and construction of the plant and controller.
 //!
 //! Every error names the field it is about, as a dotted path (`controller.kp`), in one line.
-use armloop_controller::{
-    ComputedTorque, Controller, Gains, GuardedInverse, JacobianModel, Law, PaperLaw, Trajectory,
-};
+use armloop_controller::{ComputedTorque, Gains, GuardedInverse, Law, PaperLaw};
 use armloop_plant::{Noise, PlantConfig};
-use armloop_shared::{Elbow, JointFriction, Real, SVector, SerialArm, TwoLink};
+use armloop_shared::{Elbow, JointFriction, Real, SVector, TwoLink};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A list of numbers, or one number for every entry (`kp = 100` or `kp = [100, 100]`).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum Many {
+    /// The same value everywhere.
+    One(f64),
+    /// One value per entry.
+    List(Vec<f64>),
+}
+
+impl Many {
+    /// The values for `len` entries; an error naming `field` when a list has another length.
+    pub fn values(&self, field: &str, len: usize) -> Result<Vec<f64>, ScenarioError> {
+        match self {
+            Many::One(v) => Ok(vec![*v; len]),
+            Many::List(v) if v.len() == len => Ok(v.clone()),
+            Many::List(v) => Err(err(field, format!("needs {len} values, got {}", v.len()))),
+        }
+    }
+
+    /// The values, whatever their number.
+    pub fn raw(&self) -> Vec<f64> {
+        match self {
+            Many::One(v) => vec![*v],
+            Many::List(v) => v.clone(),
+        }
+    }
+}
 
 /// A scenario: the arm, what the controller believes, the law, the reference and the rates.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -46,10 +73,16 @@ pub struct Scenario {
     /// Deadline policy of the two-process loop.
     #[serde(default)]
     pub realtime: RealtimeSpec,
+    /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
+    #[serde(skip)]
+    pub urdf: Option<armloop_urdf::UrdfArm>,
+    /// The directory relative paths in the file are resolved against.
+    #[serde(skip)]
+    pub dir: PathBuf,
 }
 
 /// Deadline policy of the two-process loop (`armloop run`).
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RealtimeSpec {
     /// Deadline for the command after the state is published, as a fraction of the period.
@@ -58,8 +91,9 @@ pub struct RealtimeSpec {
     pub max_consecutive_misses: u64,
     /// On-time commands in a row that re-arm the loop after a safe stop.
     pub rearm_ticks: u64,
-    /// Joint damping of the safe stop, N·m·s/rad (plus gravity compensation).
-    pub safe_stop_damping: [f64; 2],
+    /// Joint damping of the safe stop, N·m·s/rad (plus gravity compensation): one per joint,
+    /// or one for all. Default: 200, 50 for the paper's arm, 10 for a URDF arm.
+    pub safe_stop_damping: Option<Many>,
 }
 
 impl Default for RealtimeSpec {
@@ -68,7 +102,7 @@ impl Default for RealtimeSpec {
             deadline: 0.5,
             max_consecutive_misses: 20,
             rearm_ticks: 100,
-            safe_stop_damping: [200.0, 50.0],
+            safe_stop_damping: None,
         }
     }
 }
@@ -106,10 +140,79 @@ impl Default for Rates {
     }
 }
 
-/// A 2-link arm; every field defaults to the paper's value.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+/// Which arm.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmKind {
+    /// The paper's planar 2-link arm in closed form (the fields m1 … coulomb_velocity).
+    #[default]
+    TwoLink,
+    /// A serial arm from a URDF (the fields path … gravity).
+    Urdf,
+}
+
+/// The task space of a URDF arm.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TaskKind {
+    /// (x, y) of the tip in the base (D = 2).
+    Planar,
+    /// The tip's position (D = 3).
+    #[default]
+    Position,
+    /// The tip's position and orientation (D = 6).
+    Pose,
+}
+
+impl TaskKind {
+    /// D.
+    pub fn dim(self) -> usize {
+        match self {
+            TaskKind::Planar => 2,
+            TaskKind::Position => 3,
+            TaskKind::Pose => 6,
+        }
+    }
+}
+
+/// A rigid transform: translation and URDF roll-pitch-yaw.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ToolSpec {
+    /// m.
+    pub xyz: [f64; 3],
+    /// rad.
+    pub rpy: [f64; 3],
+}
+
+impl ToolSpec {
+    /// As a frame.
+    pub fn frame(&self) -> armloop_shared::FrameSpec<f64> {
+        armloop_shared::FrameSpec::from_placement(&armloop_urdf::pose_placement(self.xyz, self.rpy))
+    }
+}
+
+/// The plant's arm: the paper's 2-link arm (every field defaults to the paper's value), or a
+/// URDF arm.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ArmSpec {
+    /// `two_link` (default) or `urdf`.
+    pub kind: ArmKind,
+    /// URDF: the file, relative to the scenario file.
+    pub path: Option<PathBuf>,
+    /// URDF: the base link.
+    pub base: Option<String>,
+    /// URDF: the tip link.
+    pub tip: Option<String>,
+    /// URDF: the tool on the tip (the task frame's placement in the tip link).
+    pub tool: Option<ToolSpec>,
+    /// URDF: the task space (default `position`).
+    pub task: Option<TaskKind>,
+    /// URDF: joints held at a position (the others off the arm's path are held at 0).
+    pub lock: std::collections::BTreeMap<String, f64>,
+    /// URDF: gravity in the base frame, m/s² (default −9.81 along z).
+    pub gravity: Option<[f64; 3]>,
     /// kg.
     pub m1: f64,
     /// kg.
@@ -130,6 +233,14 @@ pub struct ArmSpec {
 impl Default for ArmSpec {
     fn default() -> Self {
         Self {
+            kind: ArmKind::TwoLink,
+            path: None,
+            base: None,
+            tip: None,
+            tool: None,
+            task: None,
+            lock: Default::default(),
+            gravity: None,
             m1: 2.0,
             m2: 1.0,
             l1: 1.0,
@@ -142,10 +253,13 @@ impl Default for ArmSpec {
     }
 }
 
-/// Link lengths and masses that differ from the plant's (absent fields: the plant's).
+/// What the controller's dynamics model gets wrong (absent fields: nothing).
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ArmOverride {
+    /// URDF arm: a payload of this mass at the task frame that the plant carries and the
+    /// controller does not know about, kg.
+    pub payload: Option<f64>,
     /// kg.
     pub m1: Option<f64>,
     /// kg.
@@ -157,7 +271,7 @@ pub struct ArmOverride {
 }
 
 /// The controller's Jacobian.
-#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum JacobianErrorSpec {
     /// Ĵ = J.
@@ -170,10 +284,15 @@ pub enum JacobianErrorSpec {
     },
     /// Ĵ from an arm with other link lengths (masses do not enter J).
     Parametric {
-        /// Believed l1, m (default: the plant's).
+        /// 2-link: believed l1, m (default: the plant's).
         l1: Option<f64>,
-        /// Believed l2, m (default: the plant's).
+        /// 2-link: believed l2, m (default: the plant's).
         l2: Option<f64>,
+        /// URDF: the tool the controller believes in (default: none, so a tool on the plant's
+        /// arm is unknown to it).
+        tool: Option<ToolSpec>,
+        /// URDF: joint zero offsets the controller's model has, per joint, rad.
+        joint_offset: Option<Vec<f64>>,
     },
 }
 
@@ -200,16 +319,28 @@ pub enum Precision {
     F64,
 }
 
+/// The null-space posture of a redundant arm.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PostureSpec {
+    /// q₀, per joint, rad (default: the start configuration).
+    pub q0: Option<Vec<f64>>,
+    /// Kp₀, 1/s².
+    pub kp: Many,
+    /// Kv₀, 1/s.
+    pub kv: Many,
+}
+
 /// The law and its settings.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
     /// Which law.
     pub law: LawKind,
-    /// Position gains per axis, 1/s².
-    pub kp: [f64; 2],
-    /// Velocity gains per axis, 1/s.
-    pub kv: [f64; 2],
+    /// Position gains per task axis, 1/s².
+    pub kp: Many,
+    /// Velocity gains per task axis, 1/s.
+    pub kv: Many,
     /// Bound on the scalar Jacobian error the paper law must tolerate; λ = 1 − k_max.
     #[serde(default = "default_k_max")]
     pub k_max: f64,
@@ -225,7 +356,9 @@ pub struct ControllerSpec {
     #[serde(default = "default_damping")]
     pub damping: f64,
     /// Per-joint torque limits, N·m.
-    pub torque_limit: Option<[f64; 2]>,
+    pub torque_limit: Option<Many>,
+    /// The null-space posture (N > D only; absent: none).
+    pub posture: Option<PostureSpec>,
     /// The controller's scalar type.
     #[serde(default)]
     pub precision: Precision,
@@ -240,19 +373,22 @@ fn default_damping() -> f64 {
     0.1
 }
 
-/// The reference path.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+/// The reference path. Points are task-space positions (2 values for a planar task, 3 for a
+/// position or pose task); a pose task also takes orientations as URDF roll-pitch-yaw.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum TrajectorySpec {
     /// Stay at `point`.
     Hold {
         /// m.
-        point: [f64; 2],
+        point: Vec<f64>,
+        /// Pose task: rpy, rad.
+        orientation: Option<[f64; 3]>,
     },
-    /// A circle traversed counter-clockwise.
+    /// A circle traversed counter-clockwise about `normal`, with a fixed orientation.
     Circle {
         /// m.
-        center: [f64; 2],
+        center: Vec<f64>,
         /// m.
         radius: f64,
         /// s per revolution.
@@ -260,41 +396,57 @@ pub enum TrajectorySpec {
         /// Angle at t = 0, rad.
         #[serde(default)]
         phase: f64,
+        /// 3-D tasks: the plane's normal (default z).
+        normal: Option<[f64; 3]>,
+        /// Pose task: rpy, rad.
+        orientation: Option<[f64; 3]>,
     },
-    /// Constant speed from `from` to `to`, then hold.
+    /// Constant speed from `from` to `to`, then hold; a pose's orientation slerps.
     Line {
         /// m.
-        from: [f64; 2],
+        from: Vec<f64>,
         /// m.
-        to: [f64; 2],
+        to: Vec<f64>,
         /// s.
         duration: f64,
+        /// Pose task: rpy at the start, rad.
+        from_orientation: Option<[f64; 3]>,
+        /// Pose task: rpy at the end, rad (default: the start's).
+        to_orientation: Option<[f64; 3]>,
     },
-    /// Quintic point-to-point, then hold.
+    /// Quintic point-to-point, then hold; a pose's orientation slerps with the same timing.
     Quintic {
         /// m.
-        from: [f64; 2],
+        from: Vec<f64>,
         /// m.
-        to: [f64; 2],
+        to: Vec<f64>,
         /// s.
         duration: f64,
+        /// Pose task: rpy at the start, rad.
+        from_orientation: Option<[f64; 3]>,
+        /// Pose task: rpy at the end, rad (default: the start's).
+        to_orientation: Option<[f64; 3]>,
     },
 }
 
 /// Where the arm starts: at rest, at the inverse kinematics of Xd(0) + offset.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartSpec {
-    /// Offset of the start point from Xd(0), m.
-    pub offset: [f64; 2],
-    /// Elbow solution.
+    /// Offset of the start point from Xd(0) along each task axis (m; rad for a pose's
+    /// orientation, as a rotation vector); absent: none.
+    pub offset: Option<Many>,
+    /// 2-link: elbow solution.
     pub elbow: ElbowSpec,
+    /// URDF: the joint configuration the inverse kinematics starts from, rad (default 0).
+    pub q: Option<Vec<f64>>,
 }
 impl Default for StartSpec {
     fn default() -> Self {
         Self {
-            offset: [0.0; 2],
+            offset: None,
             elbow: ElbowSpec::Up,
+            q: None,
         }
     }
 }
@@ -358,15 +510,23 @@ fn err(field: &str, message: impl Into<String>) -> ScenarioError {
 }
 
 impl Scenario {
-    /// Reads and validates a scenario file.
+    /// Reads and validates a scenario file; relative paths in it are resolved against its
+    /// directory.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| err("", format!("cannot read {}: {e}", path.display())))?;
-        Self::parse(&text)
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::parse_in(&text, &dir)
     }
 
-    /// Parses and validates scenario text.
+    /// Parses and validates scenario text, with relative paths resolved against the current
+    /// directory.
     pub fn parse(text: &str) -> Result<Self, ScenarioError> {
+        Self::parse_in(text, Path::new(""))
+    }
+
+    /// Parses and validates scenario text, with relative paths resolved against `dir`.
+    pub fn parse_in(text: &str, dir: &Path) -> Result<Self, ScenarioError> {
         let value: toml::Value = toml::from_str(text).map_err(|e| {
             let msg = e.message().to_string();
             let at = e
@@ -378,7 +538,7 @@ impl Scenario {
                 .unwrap_or_default();
             err("", format!("invalid TOML{at}: {msg}"))
         })?;
-        let sc: Scenario = serde_path_to_error::deserialize(value).map_err(|e| {
+        let mut sc: Scenario = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner().to_string();
             err(
@@ -386,8 +546,62 @@ impl Scenario {
                 inner.lines().next().unwrap_or("").trim().to_string(),
             )
         })?;
+        sc.dir = dir.to_path_buf();
+        sc.load_urdf()?;
         sc.validate()?;
         Ok(sc)
+    }
+
+    /// Reads the URDF of a `kind = "urdf"` arm into `self.urdf`.
+    fn load_urdf(&mut self) -> Result<(), ScenarioError> {
+        let a = &self.arm;
+        if a.kind != ArmKind::Urdf {
+            for (f, set) in [
+                ("arm.path", a.path.is_some()),
+                ("arm.base", a.base.is_some()),
+                ("arm.tip", a.tip.is_some()),
+                ("arm.tool", a.tool.is_some()),
+                ("arm.task", a.task.is_some()),
+                ("arm.gravity", a.gravity.is_some()),
+                ("arm.lock", !a.lock.is_empty()),
+            ] {
+                if set {
+                    return Err(err(f, "is for `kind = \"urdf\"` arms only"));
+                }
+            }
+            return Ok(());
+        }
+        let need = |f: &str, v: &Option<String>| {
+            v.clone()
+                .ok_or_else(|| err(f, "is required for `kind = \"urdf\"`"))
+        };
+        let path = a
+            .path
+            .clone()
+            .ok_or_else(|| err("arm.path", "is required for `kind = \"urdf\"`"))?;
+        let sel = armloop_urdf::Selection {
+            base: need("arm.base", &a.base)?,
+            tip: need("arm.tip", &a.tip)?,
+            tool: a.tool.map(|t| t.frame()),
+            locks: a.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        };
+        let file = self.dir.join(path);
+        let arm = armloop_urdf::load(&file, &sel).map_err(|e| err("arm.path", e.to_string()))?;
+        self.urdf = Some(arm);
+        Ok(())
+    }
+
+    /// (N, D): joints and task dimensions.
+    pub fn dims(&self) -> (usize, usize) {
+        match &self.urdf {
+            Some(u) => (u.dof(), self.arm.task.unwrap_or_default().dim()),
+            None => (2, 2),
+        }
+    }
+
+    /// Gravity of a URDF arm, base frame.
+    pub fn gravity(&self) -> [f64; 3] {
+        self.arm.gravity.unwrap_or(armloop_urdf::URDF_GRAVITY)
     }
 
     /// Checks every value against its rule; the first failure names its field.
@@ -413,6 +627,14 @@ impl Scenario {
                 Err(err(field, "must be finite"))
             }
         };
+        let (n, d) = self.dims();
+        let urdf = self.urdf.is_some();
+        if d > n {
+            return Err(err(
+                "arm.task",
+                format!("a {d}-dimensional task needs at least {d} joints; the arm has {n}"),
+            ));
+        }
         pos("duration", self.duration)?;
         pos("rates.control_hz", self.rates.control_hz)?;
         if self.rates.substeps == 0 {
@@ -429,26 +651,75 @@ impl Scenario {
             nonneg("arm.coulomb", a.coulomb[i])?;
         }
         pos("arm.coulomb_velocity", a.coulomb_velocity)?;
-        match self.jacobian_error {
+        if let Some(t) = &a.tool {
+            finite("arm.tool", &t.xyz)?;
+            finite("arm.tool", &t.rpy)?;
+        }
+        if let Some(g) = &a.gravity {
+            finite("arm.gravity", g)?;
+        }
+        match &self.jacobian_error {
             JacobianErrorSpec::None => {}
             JacobianErrorSpec::Scalar { k } => {
-                if !(0.0..1.0).contains(&k) {
+                if !(0.0..1.0).contains(k) {
                     return Err(err(
                         "jacobian_error.k",
                         format!("must be in [0, 1), got {k}"),
                     ));
                 }
             }
-            JacobianErrorSpec::Parametric { l1, l2 } => {
+            JacobianErrorSpec::Parametric {
+                l1,
+                l2,
+                tool,
+                joint_offset,
+            } => {
+                if urdf && (l1.is_some() || l2.is_some()) {
+                    return Err(err(
+                        "jacobian_error.l1",
+                        "is for the 2-link arm; a URDF arm takes `tool` and `joint_offset`",
+                    ));
+                }
+                if !urdf && (tool.is_some() || joint_offset.is_some()) {
+                    return Err(err(
+                        "jacobian_error.tool",
+                        "is for a URDF arm; the 2-link arm takes `l1` and `l2`",
+                    ));
+                }
                 if let Some(v) = l1 {
-                    pos("jacobian_error.l1", v)?;
+                    pos("jacobian_error.l1", *v)?;
                 }
                 if let Some(v) = l2 {
-                    pos("jacobian_error.l2", v)?;
+                    pos("jacobian_error.l2", *v)?;
+                }
+                if let Some(t) = tool {
+                    finite("jacobian_error.tool", &t.xyz)?;
+                    finite("jacobian_error.tool", &t.rpy)?;
+                }
+                if let Some(o) = joint_offset {
+                    if o.len() != n {
+                        return Err(err(
+                            "jacobian_error.joint_offset",
+                            format!("needs {n} values, got {}", o.len()),
+                        ));
+                    }
+                    finite("jacobian_error.joint_offset", o)?;
                 }
             }
         }
         if let Some(o) = &self.dynamics_error {
+            if urdf && (o.m1.is_some() || o.m2.is_some() || o.l1.is_some() || o.l2.is_some()) {
+                return Err(err(
+                    "dynamics_error.m1",
+                    "is for the 2-link arm; a URDF arm takes `payload`",
+                ));
+            }
+            if !urdf && o.payload.is_some() {
+                return Err(err("dynamics_error.payload", "is for a URDF arm"));
+            }
+            if let Some(p) = o.payload {
+                nonneg("dynamics_error.payload", p)?;
+            }
             for (f, v) in [
                 ("dynamics_error.m1", o.m1),
                 ("dynamics_error.m2", o.m2),
@@ -461,9 +732,11 @@ impl Scenario {
             }
         }
         let c = &self.controller;
-        for i in 0..2 {
-            nonneg("controller.kp", c.kp[i])?;
-            nonneg("controller.kv", c.kv[i])?;
+        for v in c.kp.values("controller.kp", d)? {
+            nonneg("controller.kp", v)?;
+        }
+        for v in c.kv.values("controller.kv", d)? {
+            nonneg("controller.kv", v)?;
         }
         if !(0.0..1.0).contains(&c.k_max) {
             return Err(err(
@@ -492,40 +765,125 @@ impl Scenario {
             ));
         }
         pos("controller.damping", c.damping)?;
-        if let Some(t) = c.torque_limit {
-            pos("controller.torque_limit", t[0])?;
-            pos("controller.torque_limit", t[1])?;
+        if let Some(t) = &c.torque_limit {
+            for v in t.values("controller.torque_limit", n)? {
+                pos("controller.torque_limit", v)?;
+            }
         }
-        match self.trajectory {
-            TrajectorySpec::Hold { point } => finite("trajectory.point", &point)?,
+        if let Some(p) = &c.posture {
+            if n == d {
+                return Err(err(
+                    "controller.posture",
+                    "needs a redundant arm (more joints than task dimensions)",
+                ));
+            }
+            if let Some(q0) = &p.q0 {
+                if q0.len() != n {
+                    return Err(err(
+                        "controller.posture.q0",
+                        format!("needs {n} values, got {}", q0.len()),
+                    ));
+                }
+                finite("controller.posture.q0", q0)?;
+            }
+            for v in p.kp.values("controller.posture.kp", n)? {
+                nonneg("controller.posture.kp", v)?;
+            }
+            for v in p.kv.values("controller.posture.kv", n)? {
+                nonneg("controller.posture.kv", v)?;
+            }
+        }
+        let pdim = d.min(3);
+        let point = |field: &str, v: &[f64]| {
+            if v.len() != pdim {
+                return Err(err(
+                    field,
+                    format!("needs {pdim} coordinates for this task, got {}", v.len()),
+                ));
+            }
+            finite(field, v)
+        };
+        let orient = |field: &str, v: &Option<[f64; 3]>| match v {
+            Some(_) if d != 6 => Err(err(field, "is for a pose task (`arm.task = \"pose\"`)")),
+            Some(o) => finite(field, o),
+            None => Ok(()),
+        };
+        match &self.trajectory {
+            TrajectorySpec::Hold {
+                point: p,
+                orientation,
+            } => {
+                point("trajectory.point", p)?;
+                orient("trajectory.orientation", orientation)?;
+            }
             TrajectorySpec::Circle {
                 center,
                 radius,
                 period,
                 phase,
+                normal,
+                orientation,
             } => {
-                finite("trajectory.center", &center)?;
-                pos("trajectory.radius", radius)?;
-                pos("trajectory.period", period)?;
-                finite("trajectory.phase", &[phase])?;
+                point("trajectory.center", center)?;
+                pos("trajectory.radius", *radius)?;
+                pos("trajectory.period", *period)?;
+                finite("trajectory.phase", &[*phase])?;
+                orient("trajectory.orientation", orientation)?;
+                if let Some(nv) = normal {
+                    if d == 2 {
+                        return Err(err("trajectory.normal", "is for 3-D tasks"));
+                    }
+                    finite("trajectory.normal", nv)?;
+                    if (nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2]).sqrt() < 1e-9 {
+                        return Err(err("trajectory.normal", "must not be zero"));
+                    }
+                }
             }
-            TrajectorySpec::Line { from, to, duration }
-            | TrajectorySpec::Quintic { from, to, duration } => {
-                finite("trajectory.from", &from)?;
-                finite("trajectory.to", &to)?;
-                pos("trajectory.duration", duration)?;
+            TrajectorySpec::Line {
+                from,
+                to,
+                duration,
+                from_orientation,
+                to_orientation,
+            }
+            | TrajectorySpec::Quintic {
+                from,
+                to,
+                duration,
+                from_orientation,
+                to_orientation,
+            } => {
+                point("trajectory.from", from)?;
+                point("trajectory.to", to)?;
+                pos("trajectory.duration", *duration)?;
+                orient("trajectory.from_orientation", from_orientation)?;
+                orient("trajectory.to_orientation", to_orientation)?;
             }
         }
-        finite("start.offset", &self.start.offset)?;
+        if let Some(o) = &self.start.offset {
+            finite("start.offset", &o.values("start.offset", d)?)?;
+        }
+        if let Some(q) = &self.start.q {
+            if !urdf {
+                return Err(err(
+                    "start.q",
+                    "is for a URDF arm; the 2-link arm takes `elbow`",
+                ));
+            }
+            if q.len() != n {
+                return Err(err("start.q", format!("needs {n} values, got {}", q.len())));
+            }
+            finite("start.q", q)?;
+        }
         nonneg("workspace_margin", self.workspace_margin)?;
-        let n = &self.noise;
+        let nz = &self.noise;
         for (f, v) in [
-            ("noise.q", n.q),
-            ("noise.qd", n.qd),
-            ("noise.qdd", n.qdd),
-            ("noise.x", n.x),
-            ("noise.xd", n.xd),
-            ("noise.xdd", n.xdd),
+            ("noise.q", nz.q),
+            ("noise.qd", nz.qd),
+            ("noise.qdd", nz.qdd),
+            ("noise.x", nz.x),
+            ("noise.xd", nz.xd),
+            ("noise.xdd", nz.xdd),
         ] {
             nonneg(f, v)?;
         }
@@ -545,17 +903,27 @@ impl Scenario {
         if r.rearm_ticks == 0 {
             return Err(err("realtime.rearm_ticks", "must be >= 1"));
         }
-        nonneg("realtime.safe_stop_damping", r.safe_stop_damping[0])?;
-        nonneg("realtime.safe_stop_damping", r.safe_stop_damping[1])?;
-        self.check_reachable()?;
-        self.initial_joints().map(|_| ())
+        for v in self.safe_stop_damping()? {
+            nonneg("realtime.safe_stop_damping", v)?;
+        }
+        crate::arms::check(self)
     }
 
-    /// Rejects a reference that leaves the workspace or comes within the margin of its edge,
-    /// naming the first time and point.
-    fn check_reachable(&self) -> Result<(), ScenarioError> {
+    /// The safe stop's joint damping, one per joint.
+    pub fn safe_stop_damping(&self) -> Result<Vec<f64>, ScenarioError> {
+        let (n, _) = self.dims();
+        match (&self.realtime.safe_stop_damping, self.urdf.is_some()) {
+            (Some(m), _) => m.values("realtime.safe_stop_damping", n),
+            (None, false) => Ok(vec![200.0, 50.0]),
+            (None, true) => Ok(vec![10.0; n]),
+        }
+    }
+
+    /// Rejects a 2-link reference that leaves the workspace or comes within the margin of its
+    /// edge, naming the first time and point.
+    pub(crate) fn check_reachable_two_link(&self) -> Result<(), ScenarioError> {
         let arm = self.plant_arm();
-        let traj = self.trajectory::<f64>();
+        let traj = crate::arms::trajectory::<f64, 2>(self);
         let dt = self.dt();
         for k in 0..=self.ticks() {
             let t = k as f64 * dt;
@@ -613,7 +981,7 @@ impl Scenario {
         }
     }
 
-    /// The plant's true arm.
+    /// The plant's true 2-link arm (the paper's arm and its variants).
     pub fn plant_arm(&self) -> TwoLink<f64> {
         let a = &self.arm;
         let f = |i: usize| JointFriction {
@@ -631,41 +999,14 @@ impl Scenario {
         }
     }
 
-    /// The reference in scalar `T`.
-    pub fn trajectory<T: Real>(&self) -> Trajectory<T, 2> {
-        let v = |a: [f64; 2]| SVector::<T, 2>::new(T::lit(a[0]), T::lit(a[1]));
-        match self.trajectory {
-            TrajectorySpec::Hold { point } => Trajectory::Hold { point: v(point) },
-            TrajectorySpec::Circle {
-                center,
-                radius,
-                period,
-                phase,
-            } => Trajectory::Circle {
-                center: v(center),
-                u: v([1.0, 0.0]),
-                v: v([0.0, 1.0]),
-                radius: T::lit(radius),
-                omega: T::lit(2.0 * std::f64::consts::PI / period),
-                phase: T::lit(phase),
-            },
-            TrajectorySpec::Line { from, to, duration } => Trajectory::Line {
-                from: v(from),
-                to: v(to),
-                duration: T::lit(duration),
-            },
-            TrajectorySpec::Quintic { from, to, duration } => Trajectory::Quintic {
-                from: v(from),
-                to: v(to),
-                duration: T::lit(duration),
-            },
-        }
-    }
-
-    /// Joint angles at rest at Xd(0) + offset.
-    pub fn initial_joints(&self) -> Result<SVector<f64, 2>, ScenarioError> {
-        let x0 = self.trajectory::<f64>().sample(0.0).x
-            + SVector::<f64, 2>::new(self.start.offset[0], self.start.offset[1]);
+    /// The 2-link start: joint angles at rest at Xd(0) + offset.
+    pub(crate) fn initial_joints_two_link(&self) -> Result<SVector<f64, 2>, ScenarioError> {
+        let off = match &self.start.offset {
+            Some(o) => o.values("start.offset", 2)?,
+            None => vec![0.0; 2],
+        };
+        let x0 = crate::arms::trajectory::<f64, 2>(self).sample(0.0).x
+            + SVector::<f64, 2>::new(off[0], off[1]);
         let elbow = match self.start.elbow {
             ElbowSpec::Up => Elbow::Up,
             ElbowSpec::Down => Elbow::Down,
@@ -680,7 +1021,8 @@ impl Scenario {
             })
     }
 
-    fn with_override(&self, o: Option<&ArmOverride>) -> TwoLink<f64> {
+    /// The 2-link arm with the dynamics error applied.
+    pub(crate) fn with_override(&self, o: Option<&ArmOverride>) -> TwoLink<f64> {
         let mut a = self.plant_arm();
         if let Some(o) = o {
             a.m1 = o.m1.unwrap_or(a.m1);
@@ -691,48 +1033,6 @@ impl Scenario {
         a
     }
 
-    /// The controller, in scalar `T`.
-    pub fn controller<T: Real>(&self) -> Controller<T, TwoLink<T>, 2> {
-        let c = &self.controller;
-        let exact = c.law == LawKind::Exact;
-        let model = if exact {
-            self.plant_arm()
-        } else {
-            self.with_override(self.dynamics_error.as_ref())
-        };
-        let jacobian = match (exact, self.jacobian_error) {
-            (true, _) | (false, JacobianErrorSpec::None) => JacobianModel::Exact,
-            (false, JacobianErrorSpec::Scalar { k }) => JacobianModel::Scalar { k: T::lit(k) },
-            (false, JacobianErrorSpec::Parametric { l1, l2 }) => {
-                let mut believed = model;
-                believed.l1 = l1.unwrap_or(self.arm.l1);
-                believed.l2 = l2.unwrap_or(self.arm.l2);
-                JacobianModel::Parametric(believed.cast())
-            }
-        };
-        let law = match c.law {
-            LawKind::Paper => Law::Paper(PaperLaw {
-                relaxation: T::lit(self.relaxation()),
-            }),
-            LawKind::Naive | LawKind::Exact => Law::ComputedTorque(ComputedTorque),
-        };
-        let v = |a: [f64; 2]| SVector::<T, 2>::new(T::lit(a[0]), T::lit(a[1]));
-        Controller {
-            model: model.cast(),
-            jacobian,
-            law,
-            gains: Gains {
-                kp: v(c.kp),
-                kv: v(c.kv),
-            },
-            inverse: GuardedInverse {
-                ratio_min: T::lit(c.singular_ratio),
-                damping: T::lit(c.damping),
-            },
-            torque_limit: c.torque_limit.map(v),
-        }
-    }
-
     /// The paper law's λ: explicit, literal (1) or 1 − k_max.
     pub fn relaxation(&self) -> f64 {
         let c = &self.controller;
@@ -740,6 +1040,36 @@ impl Scenario {
             (true, _) => 1.0,
             (false, Some(l)) => l,
             (false, None) => 1.0 - c.k_max,
+        }
+    }
+
+    /// The law of the scenario in scalar `T`.
+    pub fn law<T: Real>(&self) -> Law<T> {
+        match self.controller.law {
+            LawKind::Paper => Law::Paper(PaperLaw {
+                relaxation: T::lit(self.relaxation()),
+            }),
+            LawKind::Naive | LawKind::Exact => Law::ComputedTorque(ComputedTorque),
+        }
+    }
+
+    /// The guarded inverse of the scenario in scalar `T`.
+    pub fn inverse<T: Real>(&self) -> GuardedInverse<T> {
+        GuardedInverse {
+            ratio_min: T::lit(self.controller.singular_ratio),
+            damping: T::lit(self.controller.damping),
+        }
+    }
+
+    /// Task gains for D axes (validated).
+    pub fn gains<T: Real, const D: usize>(&self) -> Gains<T, D> {
+        let v = |m: &Many| {
+            let vals = m.values("", D).unwrap_or(vec![0.0; D]);
+            SVector::<T, D>::from_fn(|i, _| T::lit(vals[i]))
+        };
+        Gains {
+            kp: v(&self.controller.kp),
+            kv: v(&self.controller.kv),
         }
     }
 }

@@ -2,7 +2,7 @@
 use crate::{ControlLaw, GuardedInverse, LawInput};
 use armloop_shared::{Real, SVector};
 
-/// τ = M Ĵ⁻¹ (Ẍd + Kv ė + Kp e − Ĵ̇ q̇) + h.
+/// τ = M [Ĵ⁺ (Ẍd + Kv ė + Kp e − Ĵ̇ q̇) + (I − Ĵ⁺Ĵ) z] + h, z the posture acceleration.
 ///
 /// With an approximate Ĵ this is the `naive` law the paper argues against: nothing corrects the
 /// Jacobian error. With the plant's own J it is the `exact` oracle, which makes the error obey
@@ -10,14 +10,15 @@ use armloop_shared::{Real, SVector};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ComputedTorque;
 
-impl<T: Real, const N: usize> ControlLaw<T, N> for ComputedTorque {
+impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for ComputedTorque {
     #[inline]
     fn acceleration(
         &self,
-        input: &LawInput<'_, T, N>,
+        input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
     ) -> (SVector<T, N>, bool) {
         let r = input.gains.command(input.meas, input.reference) - input.jdot_qdot_hat;
-        inverse.solve(input.j_hat, &r)
+        let (y, null, singular) = inverse.solve_with_null(input.j_hat, &r, &input.posture);
+        (y + null, singular)
     }
 }

@@ -3,7 +3,7 @@ use crate::{
     ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, Reference,
     StepError,
 };
-use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use armloop_shared::{Kinematics, Measurement, Real, SVector, SerialArm};
 
 /// One step's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,31 +54,77 @@ impl<T: Real, const N: usize> Default for ControllerState<T, N> {
     }
 }
 
-/// A task-space controller: a dynamics model (M, h), a Jacobian estimate, a law and its gains.
+/// A joint-space posture for a redundant arm (N > D), acting in the null space of Ĵ only:
+/// z = Kp₀ (q₀ − q) − Kv₀ q̇.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Controller<T: Real, A, const N: usize> {
+pub struct Posture<T: Real, const N: usize> {
+    /// The preferred joint position q₀, rad.
+    pub q0: SVector<T, N>,
+    /// Position gains Kp₀, 1/s².
+    pub kp: SVector<T, N>,
+    /// Velocity gains Kv₀, 1/s.
+    pub kv: SVector<T, N>,
+}
+
+impl<T: Real, const N: usize> Posture<T, N> {
+    /// q₀ finite, gains finite and ≥ 0.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let ok = |v: &SVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
+        if !self.q0.iter().all(|x| x.is_finite()) {
+            return Err(ConfigError {
+                field: "posture.q0",
+                reason: "must be finite",
+            });
+        }
+        if !ok(&self.kp) || !ok(&self.kv) {
+            return Err(ConfigError {
+                field: "posture.kp",
+                reason: "gains must be finite and >= 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// z at (q, q̇).
+    #[inline]
+    pub fn acceleration(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, N> {
+        self.kp.component_mul(&(self.q0 - q)) - self.kv.component_mul(qd)
+    }
+}
+
+/// A task-space controller on `N` joints and `D` task dimensions: a dynamics model (M, h), a
+/// Jacobian estimate from a kinematics model `K`, a law, its gains and, for N > D, a posture.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
     /// The dynamics model M(q), h(q, q̇) the controller linearises with.
     pub model: A,
     /// The controller's Ĵ.
-    pub jacobian: JacobianModel<T, A>,
+    pub jacobian: JacobianModel<T, K>,
     /// The law.
     pub law: Law<T>,
     /// Task-space gains.
-    pub gains: Gains<T, N>,
+    pub gains: Gains<T, D>,
+    /// The null-space posture (used only when N > D).
+    pub posture: Option<Posture<T, N>>,
     /// The guarded inverse of Ĵ.
     pub inverse: GuardedInverse<T>,
     /// Optional symmetric per-joint torque limits |τ_i| ≤ limit_i, N·m.
     pub torque_limit: Option<SVector<T, N>>,
 }
 
-impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
-    /// A controller with the default guarded inverse and no torque limits.
-    pub fn new(model: A, jacobian: JacobianModel<T, A>, law: Law<T>, gains: Gains<T, N>) -> Self {
+impl<T: Real, A, K, const N: usize, const D: usize> Controller<T, A, N, D, K>
+where
+    A: SerialArm<T, N, D>,
+    K: Kinematics<T, N, D>,
+{
+    /// A controller with the default guarded inverse, no posture and no torque limits.
+    pub fn new(model: A, jacobian: JacobianModel<T, K>, law: Law<T>, gains: Gains<T, D>) -> Self {
         Self {
             model,
             jacobian,
             law,
             gains,
+            posture: None,
             inverse: GuardedInverse::default(),
             torque_limit: None,
         }
@@ -89,6 +135,9 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
         self.gains.validate()?;
         self.jacobian.validate()?;
         self.inverse.validate()?;
+        if let Some(p) = &self.posture {
+            p.validate()?;
+        }
         if let Law::Paper(p) = self.law {
             PaperLaw::with_relaxation(p.relaxation)?;
         }
@@ -106,16 +155,15 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
     /// One control step: the torque for measurement `m` and reference `r`.
     ///
     /// Time budget: it runs once per control period (1 ms at 1 kHz) and must take a small part
-    /// of it: under 50 ns for f64 with 2 joints on the development host, and on the order of
-    /// 1 000 instructions for f32 on a Cortex-M4F (see README for the measured figures).
+    /// of it (README has the measured figures per arm, on the host and on a Cortex-M4F).
     /// Constant time, no allocation, no panic; the torque is always finite. A non-finite input
     /// gives gravity compensation G(q) (zero torque if q itself is not finite), flagged with
     /// [`Flags::NON_FINITE_INPUT`] and [`Flags::FALLBACK`].
     pub fn step(
         &self,
         state: &mut ControllerState<T, N>,
-        m: &Measurement<T, N, N>,
-        r: &Reference<T, N>,
+        m: &Measurement<T, N, D>,
+        r: &Reference<T, D>,
     ) -> Command<T, N> {
         let bad_input = m.first_non_finite().or_else(|| r.first_non_finite());
         let mut cmd = match bad_input {
@@ -140,7 +188,7 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
     }
 
     #[inline]
-    fn linearise(&self, m: &Measurement<T, N, N>, r: &Reference<T, N>) -> Command<T, N> {
+    fn linearise(&self, m: &Measurement<T, N, D>, r: &Reference<T, D>) -> Command<T, N> {
         let terms = self.model.terms(&m.q, &m.qd);
         let (j_hat, jdot_qdot_hat) = self.jacobian.estimate(&terms, &m.q, &m.qd);
         let input = LawInput {
@@ -149,6 +197,10 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
             gains: &self.gains,
             j_hat: &j_hat,
             jdot_qdot_hat: &jdot_qdot_hat,
+            posture: match (&self.posture, N > D) {
+                (Some(p), true) => p.acceleration(&m.q, &m.qd),
+                _ => SVector::zeros(),
+            },
         };
         let (p, singular) = self.law.acceleration(&input, &self.inverse);
         let tau = terms.mass * p + terms.bias;
@@ -166,7 +218,7 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Controller<T, A, N> {
         }
     }
 
-    fn fallback(&self, m: &Measurement<T, N, N>, why: Flags, error: StepError) -> Command<T, N> {
+    fn fallback(&self, m: &Measurement<T, N, D>, why: Flags, error: StepError) -> Command<T, N> {
         let q_finite = m.q.iter().all(|x| x.is_finite());
         let g = if q_finite {
             self.model.gravity(&m.q)

@@ -1,17 +1,17 @@
 //! Diagonal task-space PD gains.
 use crate::{trajectory::Reference, ConfigError};
-use armloop_shared::{Measurement, Real, SVector};
+use armloop_shared::{task_error, Measurement, Real, SVector};
 
 /// Diagonal gains of the task-space law Ẍd + Kv (Ẋd − Ẋ) + Kp (Xd − X).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gains<T: Real, const N: usize> {
+pub struct Gains<T: Real, const D: usize> {
     /// Position gain per axis, 1/s².
-    pub kp: SVector<T, N>,
+    pub kp: SVector<T, D>,
     /// Velocity gain per axis, 1/s.
-    pub kv: SVector<T, N>,
+    pub kv: SVector<T, D>,
 }
 
-impl<T: Real, const N: usize> Gains<T, N> {
+impl<T: Real, const D: usize> Gains<T, D> {
     /// The same gains on every axis.
     pub fn uniform(kp: T, kv: T) -> Self {
         Self {
@@ -22,7 +22,7 @@ impl<T: Real, const N: usize> Gains<T, N> {
 
     /// Gains must be finite and non-negative.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let ok = |v: &SVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
+        let ok = |v: &SVector<T, D>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
         if !ok(&self.kp) {
             return Err(ConfigError {
                 field: "kp",
@@ -38,9 +38,16 @@ impl<T: Real, const N: usize> Gains<T, N> {
         Ok(())
     }
 
-    /// The commanded task acceleration u = Ẍd + Kv (Ẋd − Ẋ) + Kp (Xd − X).
+    /// The commanded task acceleration u = Ẍd + Kv (Ẋd − Ẋ) + Kp e(Xd, X), with the task
+    /// error e of [`task_error`] (Xd − X, or the rotation's logarithm for a pose).
     #[inline]
-    pub fn command(&self, m: &Measurement<T, N, N>, r: &Reference<T, N>) -> SVector<T, N> {
-        r.xdd + self.kv.component_mul(&(r.xd - m.xd)) + self.kp.component_mul(&(r.x - m.x))
+    pub fn command<const N: usize>(
+        &self,
+        m: &Measurement<T, N, D>,
+        r: &Reference<T, D>,
+    ) -> SVector<T, D> {
+        r.xdd
+            + self.kv.component_mul(&(r.xd - m.xd))
+            + self.kp.component_mul(&task_error(&r.x, &m.x))
     }
 }

@@ -13,6 +13,13 @@ use armloop_shared::{Real, SMatrix, SVector};
 /// from zero at the switch (no jump in the command) to `damping` · s at h = 0, where the result
 /// stays finite.
 ///
+/// A wide Ĵ (N joints > D task dimensions, a redundant arm) is judged by the Hadamard ratio of
+/// its rows, h = √det(ĴĴᵀ) / ∏ ‖rowᵢ‖, which is also unchanged when a row is scaled, so the
+/// metres of a position row and the radians of an orientation row do not weigh against each
+/// other. Its solve is the minimum-norm Ĵ⁺ r = Ĵᵀ (ĴĴᵀ + μ² I)⁻¹ r, μ = 0 when regular, with μ
+/// scheduled as above (s the RMS row norm), and [`solve_with_null`](Self::solve_with_null)
+/// also projects a joint-space vector on the null space of Ĵ with the same factorisation.
+///
 /// ```
 /// use armloop_controller::GuardedInverse;
 /// use armloop_shared::{SMatrix, SVector};
@@ -58,10 +65,26 @@ impl<T: Real> GuardedInverse<T> {
         Ok(())
     }
 
-    /// The Hadamard ratio h = |det J| / ∏ ‖jᵢ‖ (0 for a zero column).
-    pub fn ratio<const N: usize>(j: &SMatrix<T, N, N>) -> T {
-        let (_, det) = eliminate(j, &SVector::zeros());
-        Self::ratio_of(j, det)
+    /// The Hadamard ratio of Ĵ: |det Ĵ| / ∏ ‖ĵᵢ‖ over the columns when Ĵ is square,
+    /// √det(ĴĴᵀ) / ∏ ‖rowᵢ‖ over the rows when it is wide (N > D). 0 for a zero column or row.
+    pub fn ratio<const N: usize, const D: usize>(j: &SMatrix<T, D, N>) -> T {
+        if N == D {
+            let sq = square(j);
+            let (_, det) = eliminate(&sq, &SVector::zeros());
+            Self::ratio_of(&sq, det)
+        } else {
+            let g = j * j.transpose();
+            let (_, det) = eliminate(&g, &SVector::zeros());
+            let mut prod = T::one();
+            for i in 0..D {
+                prod *= g[(i, i)];
+            }
+            if prod > T::zero() && det > T::zero() {
+                (det / prod).sqrt()
+            } else {
+                T::zero()
+            }
+        }
     }
 
     #[inline]
@@ -77,9 +100,92 @@ impl<T: Real> GuardedInverse<T> {
         }
     }
 
-    /// y with Ĵ y ≈ r, and whether the damped inverse was used.
+    /// y with Ĵ y ≈ r, and whether the damped inverse was used: Ĵ⁻¹ r for a square Ĵ, the
+    /// minimum-norm Ĵ⁺ r = Ĵᵀ (ĴĴᵀ)⁻¹ r for a wide one, damped near a singularity.
     #[inline]
-    pub fn solve<const N: usize>(
+    pub fn solve<const N: usize, const D: usize>(
+        &self,
+        j: &SMatrix<T, D, N>,
+        r: &SVector<T, D>,
+    ) -> (SVector<T, N>, bool) {
+        let (y, _, damped) = self.solve_inner(j, r, None);
+        (y, damped)
+    }
+
+    /// As [`solve`](Self::solve), and the projection (I − Ĵ⁺Ĵ) z of z on the null space of Ĵ,
+    /// with the same factorisation (zero when Ĵ is square).
+    #[inline]
+    pub fn solve_with_null<const N: usize, const D: usize>(
+        &self,
+        j: &SMatrix<T, D, N>,
+        r: &SVector<T, D>,
+        z: &SVector<T, N>,
+    ) -> (SVector<T, N>, SVector<T, N>, bool) {
+        self.solve_inner(j, r, Some(z))
+    }
+
+    #[inline]
+    fn solve_inner<const N: usize, const D: usize>(
+        &self,
+        j: &SMatrix<T, D, N>,
+        r: &SVector<T, D>,
+        z: Option<&SVector<T, N>>,
+    ) -> (SVector<T, N>, SVector<T, N>, bool) {
+        if N == D {
+            let (y, damped) = self.solve_square(&square(j), &SVector::from_fn(|i, _| r[i]));
+            return (y, SVector::zeros(), damped);
+        }
+        // Wide: G = ĴĴᵀ (D × D). h² = det G / ∏ Gᵢᵢ, compared squared (no sqrt when regular).
+        let jt = j.transpose();
+        let g = j * jt;
+        let mut diag = T::one();
+        for i in 0..D {
+            diag *= g[(i, i)];
+        }
+        let chol = g.cholesky();
+        let det = chol.as_ref().map_or(T::zero(), |c| {
+            let l = c.l_dirty();
+            let mut d = T::one();
+            for i in 0..D {
+                d *= l[(i, i)] * l[(i, i)];
+            }
+            d
+        });
+        let r2 = self.ratio_min * self.ratio_min;
+        let regular = diag > T::zero() && det >= r2 * diag;
+        let factor = if regular {
+            chol
+        } else {
+            let h = if diag > T::zero() && det > T::zero() {
+                (det / diag).sqrt()
+            } else {
+                T::zero()
+            };
+            let fade = T::one() - (h / self.ratio_min).min(T::one());
+            let s2 = j.norm_squared() / T::lit(D as f64);
+            let mu2 = self.damping * self.damping * s2 * fade * fade;
+            (g + SMatrix::<T, D, D>::identity() * mu2).cholesky()
+        };
+        match factor {
+            Some(c) => {
+                let y = jt * c.solve(r);
+                let null = match z {
+                    Some(z) => z - jt * c.solve(&(j * z)),
+                    None => SVector::zeros(),
+                };
+                if y.iter().chain(null.iter()).all(|v| v.is_finite()) {
+                    (y, null, !regular)
+                } else {
+                    (SVector::zeros(), SVector::zeros(), true)
+                }
+            }
+            None => (SVector::zeros(), SVector::zeros(), true),
+        }
+    }
+
+    /// The square case: exact solve when regular, damped least squares below `ratio_min`.
+    #[inline]
+    fn solve_square<const N: usize>(
         &self,
         j: &SMatrix<T, N, N>,
         r: &SVector<T, N>,
@@ -105,6 +211,12 @@ impl<T: Real> GuardedInverse<T> {
             None => (SVector::zeros(), true),
         }
     }
+}
+
+/// The square matrix of a D × N matrix with D = N (a copy; the compiler removes it).
+#[inline]
+fn square<T: Real, const N: usize, const D: usize>(j: &SMatrix<T, D, N>) -> SMatrix<T, N, N> {
+    SMatrix::from_fn(|r, c| j[(r, c)])
 }
 
 /// Gaussian elimination with partial pivoting: (y with J y = r, det J), for any fixed N.

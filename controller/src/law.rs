@@ -4,26 +4,29 @@ use armloop_shared::{Measurement, Real, SMatrix, SVector};
 
 /// What a law sees at one step.
 #[derive(Clone, Copy, Debug)]
-pub struct LawInput<'a, T: Real, const N: usize> {
+pub struct LawInput<'a, T: Real, const N: usize, const D: usize> {
     /// The measurement of this sample.
-    pub meas: &'a Measurement<T, N, N>,
+    pub meas: &'a Measurement<T, N, D>,
     /// The reference at this sample's time.
-    pub reference: &'a Reference<T, N>,
+    pub reference: &'a Reference<T, D>,
     /// The task-space gains.
-    pub gains: &'a Gains<T, N>,
+    pub gains: &'a Gains<T, D>,
     /// The controller's Jacobian estimate Ĵ(q).
-    pub j_hat: &'a SMatrix<T, N, N>,
+    pub j_hat: &'a SMatrix<T, D, N>,
     /// The controller's estimate of J̇ q̇.
-    pub jdot_qdot_hat: &'a SVector<T, N>,
+    pub jdot_qdot_hat: &'a SVector<T, D>,
+    /// The null-space posture acceleration z = Kp₀ (q₀ − q) − Kv₀ q̇ (zero without one).
+    pub posture: SVector<T, N>,
 }
 
 /// A task-space law in feedback-linearised form: it returns the joint acceleration p of
-/// τ = M p + h, and whether the guarded inverse had to damp Ĵ.
-pub trait ControlLaw<T: Real, const N: usize> {
+/// τ = M p + h, and whether the guarded inverse had to damp Ĵ. With more joints than task
+/// dimensions (N > D) p includes the posture's projection on the null space of Ĵ.
+pub trait ControlLaw<T: Real, const N: usize, const D: usize> {
     /// The commanded joint acceleration p, rad/s², and the singularity flag.
     fn acceleration(
         &self,
-        input: &LawInput<'_, T, N>,
+        input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
     ) -> (SVector<T, N>, bool);
 }
@@ -37,11 +40,11 @@ pub enum Law<T: Real> {
     ComputedTorque(ComputedTorque),
 }
 
-impl<T: Real, const N: usize> ControlLaw<T, N> for Law<T> {
+impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for Law<T> {
     #[inline]
     fn acceleration(
         &self,
-        input: &LawInput<'_, T, N>,
+        input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
     ) -> (SVector<T, N>, bool) {
         match self {

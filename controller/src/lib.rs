@@ -1,7 +1,7 @@
 //! Allocation-free task-space controllers for a serial arm whose Jacobian is only approximately
 //! known, after "Reducing the Error of Manipulator Jacobian in the Control System".
 //!
-//! `#![no_std]` without `alloc`. Shapes live in types (`N` joints, `SVector`/`SMatrix`), values at
+//! `#![no_std]` without `alloc`. Shapes live in types (`N` joints, `D` task dimensions, `SVector`/`SMatrix`), values at
 //! run time; configuration is `&self`, mutable state is a separate `&mut State`.
 //!
 //! - [`trajectory`]: hold, circle, line and quintic references with analytic Xd, Ẋd, Ẍd.
@@ -17,10 +17,10 @@
 //!     Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law, PaperLaw,
 //!     trajectory::Trajectory,
 //! };
-//! use armloop_shared::{Measurement, SerialArm, TwoLink, SVector};
+//! use armloop_shared::{Dynamics, Kinematics, Measurement, TwoLink, SVector};
 //!
 //! let arm = TwoLink::<f64>::paper();
-//! let ctl = Controller::new(
+//! let ctl: Controller<f64, TwoLink<f64>, 2, 2> = Controller::new(
 //!     arm,
 //!     JacobianModel::Scalar { k: 0.6 },
 //!     Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
@@ -52,7 +52,7 @@ pub mod paper;
 pub mod trajectory;
 
 pub use computed_torque::ComputedTorque;
-pub use controller::{Command, Controller, ControllerState};
+pub use controller::{Command, Controller, ControllerState, Posture};
 pub use flags::{ConfigError, Flags, StepError};
 pub use gains::Gains;
 pub use inverse::GuardedInverse;

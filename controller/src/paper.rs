@@ -2,7 +2,13 @@
 use crate::{ConfigError, ControlLaw, GuardedInverse, LawInput};
 use armloop_shared::{Real, SVector};
 
-/// τ = M [ λ Ĵ⁻¹ (Ẍd − Ẍ + Kv ė + Kp e) + q̈ ] + h, with e = Xd − X.
+/// τ = M [ λ Ĵ⁺ (Ẍd − Ẍ + Kv ė + Kp e) + q̈ + (I − Ĵ⁺Ĵ)(z − q̈) ] + h, with e = e(Xd, X) and
+/// z the posture acceleration.
+///
+/// With as many joints as task dimensions the null-space term vanishes and this is eq. 19.
+/// With more (N > D) the fed-back q̈ is kept in the range of Ĵ⁺Ĵ only: fed back whole, its
+/// null-space part would be integrated from sample to sample, since the task error never sees
+/// it.
 ///
 /// q̈ and Ẍ are the accelerations measured at this sample, i.e. the response to the previous
 /// command: in discrete time that is the only causal reading of eq. 19. With Ĵ = (1 − k) J the
@@ -66,15 +72,16 @@ impl<T: Real> PaperLaw<T> {
     }
 }
 
-impl<T: Real, const N: usize> ControlLaw<T, N> for PaperLaw<T> {
+impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for PaperLaw<T> {
     #[inline]
     fn acceleration(
         &self,
-        input: &LawInput<'_, T, N>,
+        input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
     ) -> (SVector<T, N>, bool) {
         let residual = input.gains.command(input.meas, input.reference) - input.meas.xdd;
-        let (y, singular) = inverse.solve(input.j_hat, &residual);
-        (y * self.relaxation + input.meas.qdd, singular)
+        let z = input.posture - input.meas.qdd;
+        let (y, null, singular) = inverse.solve_with_null(input.j_hat, &residual, &z);
+        (y * self.relaxation + input.meas.qdd + null, singular)
     }
 }

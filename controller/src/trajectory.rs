@@ -1,4 +1,6 @@
 //! Reference trajectories with analytic position, velocity and acceleration.
+use armloop_shared::spatial::Vec3;
+use armloop_shared::task::{rotation_exp, rotation_log};
 use armloop_shared::{Real, SVector};
 
 /// The reference at one instant.
@@ -29,6 +31,12 @@ impl<T: Real, const D: usize> Reference<T, D> {
 }
 
 /// A task-space reference.
+///
+/// For a pose (D = 6, see [`armloop_shared::task`]) the last three coordinates of a point are
+/// a rotation vector: a circle keeps the orientation of its centre (u and v have no
+/// orientation part), and a line or a quintic moves the orientation along the geodesic
+/// R(s) = exp(s φ) R₀, φ = log(R₁ R₀ᵀ), with the same timing s(t) as the position, so that
+/// ω = ṡ φ and α = s̈ φ.
 ///
 /// ```
 /// use armloop_controller::Trajectory;
@@ -117,11 +125,22 @@ impl<T: Real, const D: usize> Trajectory<T, D> {
                     Self::Hold { point: to }.sample(t)
                 } else {
                     let d = to - from;
-                    Reference {
+                    let mut r = Reference {
                         x: from + d * (t / duration),
                         xd: d / duration,
                         xdd: zero,
+                    };
+                    if D == 6 {
+                        slerp(
+                            &mut r,
+                            &from,
+                            &to,
+                            t / duration,
+                            T::one() / duration,
+                            T::zero(),
+                        );
                     }
+                    r
                 }
             }
             Trajectory::Quintic { from, to, duration } => {
@@ -138,12 +157,36 @@ impl<T: Real, const D: usize> Trajectory<T, D> {
                 let sd = (l(30.0) * t2 - l(60.0) * t3 + l(30.0) * t2 * t2) / duration;
                 let sdd = (l(60.0) * tau - l(180.0) * t2 + l(120.0) * t3) / (duration * duration);
                 let d = to - from;
-                Reference {
+                let mut r = Reference {
                     x: from + d * s,
                     xd: d * sd,
                     xdd: d * sdd,
+                };
+                if D == 6 {
+                    slerp(&mut r, &from, &to, s, sd, sdd);
                 }
+                r
             }
         }
+    }
+}
+
+/// The orientation part of a pose reference on the geodesic from `from` to `to` at s(t).
+fn slerp<T: Real, const D: usize>(
+    r: &mut Reference<T, D>,
+    from: &SVector<T, D>,
+    to: &SVector<T, D>,
+    s: T,
+    sd: T,
+    sdd: T,
+) {
+    let r0 = rotation_exp(&Vec3::new(from[3], from[4], from[5]));
+    let r1 = rotation_exp(&Vec3::new(to[3], to[4], to[5]));
+    let phi = rotation_log(&(r1 * r0.transpose()));
+    let at = rotation_log(&(rotation_exp(&(phi * s)) * r0));
+    for i in 0..3 {
+        r.x[3 + i] = at[i];
+        r.xd[3 + i] = phi[i] * sd;
+        r.xdd[3 + i] = phi[i] * sdd;
     }
 }

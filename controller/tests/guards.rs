@@ -3,9 +3,10 @@ use armloop_controller::{
     ComputedTorque, Controller, ControllerState, Flags, Gains, GuardedInverse, JacobianModel, Law,
     PaperLaw, StepError, Trajectory,
 };
-use armloop_shared::{Measurement, SVector, SerialArm, TwoLink};
+use armloop_shared::{Dynamics, Kinematics, Measurement, SVector, TwoLink};
 
 type V2 = SVector<f64, 2>;
+type Ctl = Controller<f64, TwoLink<f64>, 2, 2>;
 /// Makes one field of a measurement non-finite.
 type Spoil = fn(&mut Measurement<f64, 2, 2>);
 
@@ -19,8 +20,8 @@ fn measurement(arm: &TwoLink<f64>, q: V2, qd: V2) -> Measurement<f64, 2, 2> {
 }
 
 /// The paper's scalar error k = 0.6 with Kp = 100, Kv = 20.
-fn scalar_k06(arm: TwoLink<f64>, law: Law<f64>) -> Controller<f64, TwoLink<f64>, 2> {
-    Controller::new(
+fn scalar_k06(arm: TwoLink<f64>, law: Law<f64>) -> Ctl {
+    Ctl::new(
         arm,
         JacobianModel::Scalar { k: 0.6 },
         law,
@@ -168,7 +169,7 @@ fn non_finite_inputs_give_gravity_compensation_and_an_error() {
 #[test]
 fn torque_limits_clip_and_flag() {
     let arm = TwoLink::paper();
-    let mut c = Controller::new(
+    let mut c = Ctl::new(
         arm,
         JacobianModel::Exact,
         Law::ComputedTorque(ComputedTorque),
@@ -193,7 +194,7 @@ fn torque_limits_clip_and_flag() {
 #[test]
 fn configuration_errors_name_their_field() {
     let arm = TwoLink::paper();
-    let mut c = Controller::new(
+    let mut c = Ctl::new(
         arm,
         JacobianModel::Scalar { k: 1.0 },
         laws()[0],

@@ -4,24 +4,24 @@ use armloop_shared::{Measurement, Real, SVector, SerialArm};
 
 /// What the controller side returns for one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TickOutput<T: Real, const N: usize> {
+pub struct TickOutput<T: Real, const N: usize, const D: usize> {
     /// The torque to apply, N·m.
     pub tau: SVector<T, N>,
     /// The controller's flags.
     pub flags: u16,
     /// The reference position Xd at this sample, for the log, m.
-    pub reference: SVector<T, N>,
+    pub reference: SVector<T, D>,
 }
 
 /// One logged sample: the measurement and the answer to it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TickRecord<T: Real, const N: usize> {
+pub struct TickRecord<T: Real, const N: usize, const D: usize> {
     /// Sample index.
     pub k: u64,
     /// The measurement at sample k.
-    pub meas: Measurement<T, N, N>,
+    pub meas: Measurement<T, N, D>,
     /// The controller's answer.
-    pub out: TickOutput<T, N>,
+    pub out: TickOutput<T, N, D>,
 }
 
 /// How a run ended.
@@ -35,24 +35,24 @@ pub enum Status {
 
 /// The records of a run and how it ended.
 #[derive(Clone, Debug)]
-pub struct RunResult<T: Real, const N: usize> {
+pub struct RunResult<T: Real, const N: usize, const D: usize> {
     /// One record per completed sample.
-    pub records: Vec<TickRecord<T, N>>,
+    pub records: Vec<TickRecord<T, N, D>>,
     /// Ok, or where and why it diverged.
     pub status: Status,
 }
 
 /// Runs `ticks` samples: measure, ask `controller`, apply and integrate. Stops with
 /// [`Status::Diverged`] instead of producing non-finite records.
-pub fn run<T, A, F, const N: usize>(
-    plant: &mut Plant<T, A, N>,
+pub fn run<T, A, F, const N: usize, const D: usize>(
+    plant: &mut Plant<T, A, N, D>,
     ticks: u64,
     mut controller: F,
-) -> RunResult<T, N>
+) -> RunResult<T, N, D>
 where
     T: Real,
-    A: SerialArm<T, N, N>,
-    F: FnMut(&Measurement<T, N, N>) -> TickOutput<T, N>,
+    A: SerialArm<T, N, D>,
+    F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
 {
     let mut records = Vec::with_capacity(ticks as usize);
     for _ in 0..ticks {

@@ -1,6 +1,7 @@
 //! The simulated arm: state, held torque, integrator and sensor.
 use crate::{rk4_step, Divergence, JointState, Noise, Sensor};
 use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use core::marker::PhantomData;
 
 /// Rates and limits of the simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,8 +27,9 @@ impl Default for PlantConfig {
 
 /// The simulated arm.
 #[derive(Clone, Debug)]
-pub struct Plant<T: Real, A, const N: usize> {
+pub struct Plant<T: Real, A, const N: usize, const D: usize> {
     arm: A,
+    task: PhantomData<[(); D]>,
     config: PlantConfig,
     state: JointState<T, N>,
     tau: SVector<T, N>,
@@ -35,11 +37,12 @@ pub struct Plant<T: Real, A, const N: usize> {
     sensor: Sensor,
 }
 
-impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Plant<T, A, N> {
+impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A, N, D> {
     /// An arm at rest at `q0`, with zero torque held.
     pub fn new(arm: A, config: PlantConfig, q0: SVector<T, N>, noise: Noise) -> Self {
         Self {
             arm,
+            task: PhantomData,
             config,
             state: JointState {
                 q: q0,
@@ -78,7 +81,7 @@ impl<T: Real, A: SerialArm<T, N, N>, const N: usize> Plant<T, A, N> {
 
     /// The reading at the current sample; q̈ is the response to the torque still held (the
     /// previous command), read just before the new command applies.
-    pub fn measure(&mut self) -> Result<Measurement<T, N, N>, Divergence> {
+    pub fn measure(&mut self) -> Result<Measurement<T, N, D>, Divergence> {
         let s = self.state;
         let qdd = self
             .arm

@@ -1,5 +1,5 @@
 //! The sensor model: what the controller is told at each sample.
-use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use armloop_shared::{Kinematics, Measurement, Real, SVector};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -48,29 +48,34 @@ impl Sensor {
     }
 
     /// The reading at time `t` of an arm in state (q, q̇) with joint acceleration q̈.
-    /// X, Ẋ = J q̇ and Ẍ = J q̈ + J̇ q̇ come from the true kinematics.
-    pub fn read<T: Real, A: SerialArm<T, N, N>, const N: usize>(
+    /// X, Ẋ = J q̇ and Ẍ = J q̈ + J̇ q̇ come from the true kinematics. Noise on a pose's
+    /// orientation is added to its rotation vector.
+    pub fn read<T: Real, A: Kinematics<T, N, D>, const N: usize, const D: usize>(
         &mut self,
         arm: &A,
         t: T,
         q: &SVector<T, N>,
         qd: &SVector<T, N>,
         qdd: &SVector<T, N>,
-    ) -> Measurement<T, N, N> {
-        let (j, jdqd) = arm.kinematics(q, qd);
+    ) -> Measurement<T, N, D> {
+        let k = arm.kinematics(q, qd);
         let mut m = Measurement {
             t,
             q: *q,
             qd: *qd,
             qdd: *qdd,
-            x: arm.forward_kinematics(q),
-            xd: j * qd,
-            xdd: j * qdd + jdqd,
+            x: k.x,
+            xd: k.jacobian * qd,
+            xdd: k.jacobian * qdd + k.jdot_qdot,
         };
         if !self.noise.is_zero() {
             let n = self.noise;
             let rng = &mut self.rng;
-            let mut add = |v: &mut SVector<T, N>, sigma: f64| {
+            fn add<T: Real, R: rand::Rng, const L: usize>(
+                rng: &mut R,
+                v: &mut SVector<T, L>,
+                sigma: f64,
+            ) {
                 if sigma > 0.0 {
                     if let Ok(d) = Normal::new(0.0, sigma) {
                         for x in v.iter_mut() {
@@ -78,13 +83,13 @@ impl Sensor {
                         }
                     }
                 }
-            };
-            add(&mut m.q, n.q);
-            add(&mut m.qd, n.qd);
-            add(&mut m.qdd, n.qdd);
-            add(&mut m.x, n.x);
-            add(&mut m.xd, n.xd);
-            add(&mut m.xdd, n.xdd);
+            }
+            add(rng, &mut m.q, n.q);
+            add(rng, &mut m.qd, n.qd);
+            add(rng, &mut m.qdd, n.qdd);
+            add(rng, &mut m.x, n.x);
+            add(rng, &mut m.xd, n.xd);
+            add(rng, &mut m.xdd, n.xdd);
         }
         m
     }

@@ -1,33 +1,55 @@
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
+/// The task-space kinematics at one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskKinematics<T: Real, const N: usize, const D: usize> {
+    /// Task coordinates X(q) (see [`task`](crate::task) for what they are for each D).
+    pub x: SVector<T, D>,
+    /// Jacobian J(q): Ẋ = J q̇.
+    pub jacobian: SMatrix<T, D, N>,
+    /// J̇(q, q̇) q̇, the task acceleration at q̈ = 0.
+    pub jdot_qdot: SVector<T, D>,
+}
+
 /// Everything a task-space law needs from the model at one state, evaluated together so that a
-/// model can share its trigonometry between the terms.
+/// model can share its work between the terms.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArmTerms<T: Real, const N: usize, const D: usize> {
-    /// End-effector position X(q), m.
+    /// X(q).
     pub x: SVector<T, D>,
-    /// Jacobian J(q) = ∂X/∂q, m/rad.
+    /// J(q).
     pub jacobian: SMatrix<T, D, N>,
-    /// J̇(q, q̇) q̇, the task acceleration at q̈ = 0, m/s².
+    /// J̇(q, q̇) q̇.
     pub jdot_qdot: SVector<T, D>,
     /// Mass matrix M(q), kg·m².
     pub mass: SMatrix<T, N, N>,
     /// Bias h(q, q̇) = V(q, q̇) + G(q) + F(q̇), N·m.
     pub bias: SVector<T, N>,
-    /// Gravity torque G(q), N·m.
-    pub gravity: SVector<T, N>,
 }
 
-/// A serial arm with `N` joints and a task space of `D` dimensions, with dynamics
-/// M(q) q̈ + V(q, q̇) + G(q) + F(q̇) = τ.
-pub trait SerialArm<T: Real, const N: usize, const D: usize> {
-    /// Forward kinematics X(q), m.
+/// Task-space kinematics of an arm with `N` joints and a task of `D` dimensions. A model of
+/// the kinematics alone is enough for a Jacobian estimate Ĵ.
+pub trait Kinematics<T: Real, const N: usize, const D: usize> {
+    /// X(q).
     fn forward_kinematics(&self, q: &SVector<T, N>) -> SVector<T, D>;
-    /// Jacobian J(q) = ∂X/∂q.
+    /// J(q) = ∂X/∂q (for a pose, the geometric Jacobian: rows (v, ω)).
     fn jacobian(&self, q: &SVector<T, N>) -> SMatrix<T, D, N>;
     /// J̇(q, q̇) q̇.
     fn jacobian_dot_qdot(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, D>;
+
+    /// X, J and J̇q̇ together. Models override this to share their work.
+    fn kinematics(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> TaskKinematics<T, N, D> {
+        TaskKinematics {
+            x: self.forward_kinematics(q),
+            jacobian: self.jacobian(q),
+            jdot_qdot: self.jacobian_dot_qdot(q, qd),
+        }
+    }
+}
+
+/// Joint-space dynamics M(q) q̈ + V(q, q̇) + G(q) + F(q̇) = τ of an arm with `N` joints.
+pub trait Dynamics<T: Real, const N: usize> {
     /// Mass matrix M(q), symmetric positive definite.
     fn mass_matrix(&self, q: &SVector<T, N>) -> SMatrix<T, N, N>;
     /// Gravity torque G(q).
@@ -36,29 +58,15 @@ pub trait SerialArm<T: Real, const N: usize, const D: usize> {
     fn bias(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, N>;
     /// Potential energy, J, with `gravity` = ∂/∂q of it.
     fn potential_energy(&self, q: &SVector<T, N>) -> T;
-    /// Signed distance of a task-space point from the edge of the reachable workspace, m:
-    /// positive inside, negative outside.
-    fn workspace_clearance(&self, x: &SVector<T, D>) -> T;
 
-    /// J(q) and J̇(q, q̇) q̇ together. Models override this to share their trigonometry.
-    fn kinematics(
+    /// Inverse dynamics τ = M q̈ + h.
+    fn inverse_dynamics(
         &self,
         q: &SVector<T, N>,
         qd: &SVector<T, N>,
-    ) -> (SMatrix<T, D, N>, SVector<T, D>) {
-        (self.jacobian(q), self.jacobian_dot_qdot(q, qd))
-    }
-
-    /// All terms at once. Models override this to share work between the terms.
-    fn terms(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> ArmTerms<T, N, D> {
-        ArmTerms {
-            x: self.forward_kinematics(q),
-            jacobian: self.jacobian(q),
-            jdot_qdot: self.jacobian_dot_qdot(q, qd),
-            mass: self.mass_matrix(q),
-            bias: self.bias(q, qd),
-            gravity: self.gravity(q),
-        }
+        qdd: &SVector<T, N>,
+    ) -> SVector<T, N> {
+        self.mass_matrix(q) * qdd + self.bias(q, qd)
     }
 
     /// Kinetic plus potential energy, J.
@@ -78,5 +86,22 @@ pub trait SerialArm<T: Real, const N: usize, const D: usize> {
         let m = self.mass_matrix(q);
         let rhs = tau - self.bias(q, qd);
         m.cholesky().map(|c| c.solve(&rhs))
+    }
+}
+
+/// A serial arm: its kinematics on a task of `D` dimensions and its dynamics.
+pub trait SerialArm<T: Real, const N: usize, const D: usize>:
+    Kinematics<T, N, D> + Dynamics<T, N>
+{
+    /// All terms at once. Models override this to share work between the terms.
+    fn terms(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> ArmTerms<T, N, D> {
+        let k = self.kinematics(q, qd);
+        ArmTerms {
+            x: k.x,
+            jacobian: k.jacobian,
+            jdot_qdot: k.jdot_qdot,
+            mass: self.mass_matrix(q),
+            bias: self.bias(q, qd),
+        }
     }
 }

@@ -1,5 +1,5 @@
 //! Fixed-step fourth-order Runge–Kutta on (q, q̇).
-use crate::{Real, SerialArm};
+use crate::{Dynamics, Real};
 use nalgebra::SVector;
 
 /// Joint positions and velocities.
@@ -13,7 +13,7 @@ pub struct JointState<T: Real, const N: usize> {
 
 /// One RK4 step of length `h` under constant torque `tau`. `None` when the mass matrix stops
 /// being positive definite (a non-finite state).
-pub fn rk4_step<T: Real, A: SerialArm<T, N, N>, const N: usize>(
+pub fn rk4_step<T: Real, A: Dynamics<T, N>, const N: usize>(
     arm: &A,
     s: &JointState<T, N>,
     tau: &SVector<T, N>,

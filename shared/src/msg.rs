@@ -3,35 +3,42 @@
 //! Both are `#[repr(C)]`, fixed-size, `Copy`, with no pointers, so they can live in shared
 //! memory as they are. With the `ipc` feature they derive iceoryx2's `ZeroCopySend` and carry
 //! an explicit type name with a layout version; firmware builds leave the feature off and never
-//! see iceoryx2. The layout is for the 2-joint arm; a change of layout must change the version
-//! in the type name, so that two processes of different versions refuse to connect.
+//! see iceoryx2. One layout serves every arm: arrays sized for [`MAX_JOINTS`] joints and
+//! [`MAX_TASK`] task dimensions, with the counts in use and an arm identity (a hash of the
+//! plant's model) so that a plant and a controller built for different arms refuse each other.
+//! A change of layout must change the version in the type name, so that two processes of
+//! different versions refuse to connect.
 //!
-//! [`PlantState`] (128 bytes, 8-byte aligned), published by the plant at every tick:
+//! [`PlantState`] (376 bytes, 8-byte aligned), published by the plant at every tick:
 //!
 //! | offset | field | type | unit |
 //! |---|---|---|---|
 //! | 0 | `seq` | u64 | tick index k |
 //! | 8 | `publish_ns` | u64 | CLOCK_MONOTONIC at publish, ns |
 //! | 16 | `t` | f64 | simulated time, s |
-//! | 24 | `q` | [f64; 2] | rad |
-//! | 40 | `qd` | [f64; 2] | rad/s |
-//! | 56 | `qdd` | [f64; 2] | rad/s², under the previous command |
-//! | 72 | `x` | [f64; 2] | m |
-//! | 88 | `xd` | [f64; 2] | m/s |
-//! | 104 | `xdd` | [f64; 2] | m/s², under the previous command |
-//! | 120 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
-//! | 124 | `reserved` | u32 | 0 |
+//! | 24 | `arm_id` | u64 | identity of the plant's arm model |
+//! | 32 | `q` | [f64; 8] | rad (first `joints` entries used) |
+//! | 96 | `qd` | [f64; 8] | rad/s |
+//! | 160 | `qdd` | [f64; 8] | rad/s², under the previous command |
+//! | 224 | `x` | [f64; 6] | m, rad (first `task` entries used) |
+//! | 272 | `xd` | [f64; 6] | m/s, rad/s |
+//! | 320 | `xdd` | [f64; 6] | m/s², rad/s², under the previous command |
+//! | 368 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
+//! | 372 | `joints` | u16 | N |
+//! | 374 | `task` | u16 | D |
 //!
-//! [`TorqueCommand`] (40 bytes, 8-byte aligned), published by the controller in answer:
+//! [`TorqueCommand`] (96 bytes, 8-byte aligned), published by the controller in answer:
 //!
 //! | offset | field | type | unit |
 //! |---|---|---|---|
 //! | 0 | `seq` | u64 | the `PlantState::seq` it answers |
-//! | 8 | `tau` | [f64; 2] | N·m |
-//! | 24 | `compute_ns` | u64 | controller step time, ns |
-//! | 32 | `flags` | u16 | the controller's `Flags` bits |
-//! | 34 | `error` | u16 | `StepError` code, 0 for none |
-//! | 36 | `reserved` | u32 | 0 |
+//! | 8 | `arm_id` | u64 | the controller's idea of the arm |
+//! | 16 | `tau` | [f64; 8] | N·m (first `joints` entries used) |
+//! | 80 | `compute_ns` | u64 | controller step time, ns |
+//! | 88 | `flags` | u16 | the controller's `Flags` bits |
+//! | 90 | `error` | u16 | `StepError` code, 0 for none |
+//! | 92 | `joints` | u16 | N |
+//! | 94 | `reserved` | u16 | 0 |
 #![allow(unsafe_code)] // The ZeroCopySend derive emits `unsafe impl`; see the SAFETY note below.
 
 use crate::Measurement;
@@ -42,13 +49,18 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 // only integers and floats (no pointers, no references, no `Drop`), and are `'static`, which
 // is what iceoryx2 requires of a type that is read in place from another process's memory.
 
+/// Joints a message can carry.
+pub const MAX_JOINTS: usize = 8;
+/// Task dimensions a message can carry.
+pub const MAX_TASK: usize = 6;
+
 /// The plant's state at one tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[cfg_attr(
     feature = "ipc",
     derive(iceoryx2_bb_derive_macros::ZeroCopySend),
-    type_name("armloop.PlantState.v1")
+    type_name("armloop.PlantState.v2")
 )]
 pub struct PlantState {
     /// Tick index k.
@@ -57,22 +69,26 @@ pub struct PlantState {
     pub publish_ns: u64,
     /// Simulated time, s.
     pub t: f64,
+    /// Identity of the plant's arm model.
+    pub arm_id: u64,
     /// Joint angles, rad.
-    pub q: [f64; 2],
+    pub q: [f64; MAX_JOINTS],
     /// Joint velocities, rad/s.
-    pub qd: [f64; 2],
+    pub qd: [f64; MAX_JOINTS],
     /// Joint accelerations under the previous command, rad/s².
-    pub qdd: [f64; 2],
-    /// End-effector position, m.
-    pub x: [f64; 2],
-    /// End-effector velocity, m/s.
-    pub xd: [f64; 2],
-    /// End-effector acceleration under the previous command, m/s².
-    pub xdd: [f64; 2],
+    pub qdd: [f64; MAX_JOINTS],
+    /// Task coordinates.
+    pub x: [f64; MAX_TASK],
+    /// Task velocity.
+    pub xd: [f64; MAX_TASK],
+    /// Task acceleration under the previous command.
+    pub xdd: [f64; MAX_TASK],
     /// [`PlantState::SAFE_STOP`] | [`PlantState::END`].
     pub flags: u32,
-    /// Zero.
-    pub reserved: u32,
+    /// N.
+    pub joints: u16,
+    /// D.
+    pub task: u16,
 }
 
 /// The controller's answer to one [`PlantState`].
@@ -81,26 +97,36 @@ pub struct PlantState {
 #[cfg_attr(
     feature = "ipc",
     derive(iceoryx2_bb_derive_macros::ZeroCopySend),
-    type_name("armloop.TorqueCommand.v1")
+    type_name("armloop.TorqueCommand.v2")
 )]
 pub struct TorqueCommand {
     /// The `seq` of the state this answers.
     pub seq: u64,
+    /// The controller's idea of the arm.
+    pub arm_id: u64,
     /// Joint torques, N·m.
-    pub tau: [f64; 2],
+    pub tau: [f64; MAX_JOINTS],
     /// Time the controller step took, ns.
     pub compute_ns: u64,
     /// The controller's flag bits.
     pub flags: u16,
     /// The controller's error code (0: none).
     pub error: u16,
+    /// N.
+    pub joints: u16,
     /// Zero.
-    pub reserved: u32,
+    pub reserved: u16,
 }
 
-const _: () = assert!(core::mem::size_of::<PlantState>() == 128);
-const _: () = assert!(core::mem::size_of::<TorqueCommand>() == 40);
+const _: () = assert!(core::mem::size_of::<PlantState>() == 376);
+const _: () = assert!(core::mem::size_of::<TorqueCommand>() == 96);
 const _: () = assert!(core::mem::align_of::<PlantState>() == 8);
+
+fn pack<const L: usize, const M: usize>(v: &crate::SVector<f64, L>) -> [f64; M] {
+    let mut a = [0.0; M];
+    a[..L].copy_from_slice(v.as_slice());
+    a
+}
 
 impl PlantState {
     /// The plant is in its safe stop (commands are ignored until re-armed).
@@ -108,35 +134,76 @@ impl PlantState {
     /// The last sample of the run: the controller should exit.
     pub const END: u32 = 1 << 1;
 
-    /// The message for measurement `m` at tick `seq`.
-    pub fn new(seq: u64, publish_ns: u64, m: &Measurement<f64, 2, 2>, flags: u32) -> Self {
-        let a = |v: &crate::SVector<f64, 2>| [v[0], v[1]];
+    /// The message for measurement `m` at tick `seq` of the arm `arm_id`.
+    pub fn new<const N: usize, const D: usize>(
+        seq: u64,
+        publish_ns: u64,
+        arm_id: u64,
+        m: &Measurement<f64, N, D>,
+        flags: u32,
+    ) -> Self {
+        const { assert!(N <= MAX_JOINTS && D <= MAX_TASK) };
         Self {
             seq,
             publish_ns,
             t: m.t,
-            q: a(&m.q),
-            qd: a(&m.qd),
-            qdd: a(&m.qdd),
-            x: a(&m.x),
-            xd: a(&m.xd),
-            xdd: a(&m.xdd),
+            arm_id,
+            q: pack(&m.q),
+            qd: pack(&m.qd),
+            qdd: pack(&m.qdd),
+            x: pack(&m.x),
+            xd: pack(&m.xd),
+            xdd: pack(&m.xdd),
             flags,
+            joints: N as u16,
+            task: D as u16,
+        }
+    }
+
+    /// The measurement it carries (bit-exact), or `None` when it is for another shape.
+    pub fn measurement<const N: usize, const D: usize>(&self) -> Option<Measurement<f64, N, D>> {
+        if usize::from(self.joints) != N || usize::from(self.task) != D {
+            return None;
+        }
+        let vn = |a: &[f64; MAX_JOINTS]| crate::SVector::<f64, N>::from_fn(|i, _| a[i]);
+        let vd = |a: &[f64; MAX_TASK]| crate::SVector::<f64, D>::from_fn(|i, _| a[i]);
+        Some(Measurement {
+            t: self.t,
+            q: vn(&self.q),
+            qd: vn(&self.qd),
+            qdd: vn(&self.qdd),
+            x: vd(&self.x),
+            xd: vd(&self.xd),
+            xdd: vd(&self.xdd),
+        })
+    }
+}
+
+impl TorqueCommand {
+    /// The command for tick `seq` with torques `tau`.
+    pub fn new<const N: usize>(
+        seq: u64,
+        arm_id: u64,
+        tau: &crate::SVector<f64, N>,
+        compute_ns: u64,
+        flags: u16,
+        error: u16,
+    ) -> Self {
+        const { assert!(N <= MAX_JOINTS) };
+        Self {
+            seq,
+            arm_id,
+            tau: pack(tau),
+            compute_ns,
+            flags,
+            error,
+            joints: N as u16,
             reserved: 0,
         }
     }
 
-    /// The measurement it carries (bit-exact).
-    pub fn measurement(&self) -> Measurement<f64, 2, 2> {
-        let v = |a: [f64; 2]| crate::SVector::<f64, 2>::new(a[0], a[1]);
-        Measurement {
-            t: self.t,
-            q: v(self.q),
-            qd: v(self.qd),
-            qdd: v(self.qdd),
-            x: v(self.x),
-            xd: v(self.xd),
-            xdd: v(self.xdd),
-        }
+    /// The torques, or `None` when the command is for another joint count.
+    pub fn torque<const N: usize>(&self) -> Option<crate::SVector<f64, N>> {
+        (usize::from(self.joints) == N).then(|| crate::SVector::from_fn(|i, _| self.tau[i]))
     }
 }

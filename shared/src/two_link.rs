@@ -1,4 +1,4 @@
-use crate::{ArmTerms, Real, SerialArm};
+use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 /// Friction of one joint: F(q̇) = viscous · q̇ + coulomb · tanh(q̇ / coulomb_velocity).
@@ -205,7 +205,7 @@ impl<T: Real> TwoLink<T> {
     }
 }
 
-impl<T: Real> SerialArm<T, 2, 2> for TwoLink<T> {
+impl<T: Real> Kinematics<T, 2, 2> for TwoLink<T> {
     fn forward_kinematics(&self, q: &SVector<T, 2>) -> SVector<T, 2> {
         self.fk(&Trig::new(q))
     }
@@ -218,6 +218,17 @@ impl<T: Real> SerialArm<T, 2, 2> for TwoLink<T> {
         self.jdqd(&Trig::new(q), qd)
     }
 
+    fn kinematics(&self, q: &SVector<T, 2>, qd: &SVector<T, 2>) -> TaskKinematics<T, 2, 2> {
+        let t = Trig::new(q);
+        TaskKinematics {
+            x: self.fk(&t),
+            jacobian: self.jac(&t),
+            jdot_qdot: self.jdqd(&t, qd),
+        }
+    }
+}
+
+impl<T: Real> Dynamics<T, 2> for TwoLink<T> {
     fn mass_matrix(&self, q: &SVector<T, 2>) -> SMatrix<T, 2, 2> {
         self.mass(&Trig::new(q))
     }
@@ -235,33 +246,28 @@ impl<T: Real> SerialArm<T, 2, 2> for TwoLink<T> {
         let t = Trig::new(q);
         self.g * (self.m1 * self.l1 * t.s1 + self.m2 * (self.l1 * t.s1 + self.l2 * t.s12))
     }
+}
 
-    fn workspace_clearance(&self, x: &SVector<T, 2>) -> T {
-        let r = x.norm();
-        let inner = r - (self.l1 - self.l2).abs();
-        let outer = self.l1 + self.l2 - r;
-        inner.min(outer)
-    }
-
-    fn kinematics(
-        &self,
-        q: &SVector<T, 2>,
-        qd: &SVector<T, 2>,
-    ) -> (SMatrix<T, 2, 2>, SVector<T, 2>) {
-        let t = Trig::new(q);
-        (self.jac(&t), self.jdqd(&t, qd))
-    }
-
+impl<T: Real> SerialArm<T, 2, 2> for TwoLink<T> {
     fn terms(&self, q: &SVector<T, 2>, qd: &SVector<T, 2>) -> ArmTerms<T, 2, 2> {
         let t = Trig::new(q);
-        let gravity = self.grav(&t);
         ArmTerms {
             x: self.fk(&t),
             jacobian: self.jac(&t),
             jdot_qdot: self.jdqd(&t, qd),
             mass: self.mass(&t),
-            bias: self.velocity_terms(&t, qd) + gravity,
-            gravity,
+            bias: self.velocity_terms(&t, qd) + self.grav(&t),
         }
+    }
+}
+
+impl<T: Real> TwoLink<T> {
+    /// Signed distance of a task-space point from the edge of the reachable annulus
+    /// |l1 − l2| ≤ |X| ≤ l1 + l2, m: positive inside, negative outside.
+    pub fn workspace_clearance(&self, x: &SVector<T, 2>) -> T {
+        let r = x.norm();
+        let inner = r - (self.l1 - self.l2).abs();
+        let outer = self.l1 + self.l2 - r;
+        inner.min(outer)
     }
 }

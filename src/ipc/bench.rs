@@ -8,9 +8,9 @@
 //! same controller step and answers; the sender blocks in `recv` with the deadline as timeout.
 use super::controller_proc::WaitStrategy;
 use super::launcher::{self, RunOptions};
+use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
-use crate::sim::ScenarioController;
 use crate::timing::{Latency, Percentiles};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use serde::{Deserialize, Serialize};
@@ -43,49 +43,117 @@ pub struct BenchRow {
     pub answer_cpu: f64,
 }
 
-fn encode_state(s: &PlantState) -> [u8; 128] {
-    let mut b = [0u8; 128];
-    let mut f = [s.t; 13];
-    f[1..3].copy_from_slice(&s.q);
-    f[3..5].copy_from_slice(&s.qd);
-    f[5..7].copy_from_slice(&s.qdd);
-    f[7..9].copy_from_slice(&s.x);
-    f[9..11].copy_from_slice(&s.xd);
-    f[11..13].copy_from_slice(&s.xdd);
-    b[0..8].copy_from_slice(&s.seq.to_le_bytes());
-    b[8..16].copy_from_slice(&s.publish_ns.to_le_bytes());
-    for (i, v) in f.iter().enumerate() {
-        b[16 + 8 * i..24 + 8 * i].copy_from_slice(&v.to_le_bytes());
+/// Bytes of a state on a socket: every field of [`PlantState`] in order, little-endian.
+const STATE_BYTES: usize = 376;
+/// Bytes of a command on a socket.
+const COMMAND_BYTES: usize = 96;
+
+fn encode_state(s: &PlantState) -> [u8; STATE_BYTES] {
+    let mut b = [0u8; STATE_BYTES];
+    let mut at = 0;
+    let mut put = |bytes: &[u8]| {
+        b[at..at + bytes.len()].copy_from_slice(bytes);
+        at += bytes.len();
+    };
+    put(&s.seq.to_le_bytes());
+    put(&s.publish_ns.to_le_bytes());
+    put(&s.t.to_le_bytes());
+    put(&s.arm_id.to_le_bytes());
+    for v in [
+        &s.q[..],
+        &s.qd[..],
+        &s.qdd[..],
+        &s.x[..],
+        &s.xd[..],
+        &s.xdd[..],
+    ] {
+        for x in v {
+            put(&x.to_le_bytes());
+        }
     }
-    b[120..124].copy_from_slice(&s.flags.to_le_bytes());
+    put(&s.flags.to_le_bytes());
+    put(&s.joints.to_le_bytes());
+    put(&s.task.to_le_bytes());
     b
 }
 
-fn decode_state(b: &[u8; 128]) -> PlantState {
-    let u = |i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap_or([0; 8]));
-    let f = |k: usize| f64::from_le_bytes(b[16 + 8 * k..24 + 8 * k].try_into().unwrap_or([0; 8]));
+fn decode_state(b: &[u8; STATE_BYTES]) -> PlantState {
+    let mut at = 0;
+    let mut u64s = || {
+        let v = u64::from_le_bytes(b[at..at + 8].try_into().unwrap_or([0; 8]));
+        at += 8;
+        v
+    };
+    let seq = u64s();
+    let publish_ns = u64s();
+    let t = f64::from_bits(u64s());
+    let arm_id = u64s();
+    let mut arr8 = [[0.0; 8]; 3];
+    for a in arr8.iter_mut() {
+        for x in a.iter_mut() {
+            *x = f64::from_bits(u64s());
+        }
+    }
+    let mut arr6 = [[0.0; 6]; 3];
+    for a in arr6.iter_mut() {
+        for x in a.iter_mut() {
+            *x = f64::from_bits(u64s());
+        }
+    }
+    let tail = &b[368..];
     PlantState {
-        seq: u(0),
-        publish_ns: u(8),
-        t: f(0),
-        q: [f(1), f(2)],
-        qd: [f(3), f(4)],
-        qdd: [f(5), f(6)],
-        x: [f(7), f(8)],
-        xd: [f(9), f(10)],
-        xdd: [f(11), f(12)],
-        flags: u32::from_le_bytes(b[120..124].try_into().unwrap_or([0; 4])),
-        reserved: 0,
+        seq,
+        publish_ns,
+        t,
+        arm_id,
+        q: arr8[0],
+        qd: arr8[1],
+        qdd: arr8[2],
+        x: arr6[0],
+        xd: arr6[1],
+        xdd: arr6[2],
+        flags: u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]),
+        joints: u16::from_le_bytes([tail[4], tail[5]]),
+        task: u16::from_le_bytes([tail[6], tail[7]]),
     }
 }
 
-fn encode_command(c: &TorqueCommand) -> [u8; 40] {
-    let mut b = [0u8; 40];
+fn encode_command(c: &TorqueCommand) -> [u8; COMMAND_BYTES] {
+    let mut b = [0u8; COMMAND_BYTES];
     b[0..8].copy_from_slice(&c.seq.to_le_bytes());
-    b[8..16].copy_from_slice(&c.tau[0].to_le_bytes());
-    b[16..24].copy_from_slice(&c.tau[1].to_le_bytes());
-    b[24..32].copy_from_slice(&c.compute_ns.to_le_bytes());
+    b[8..16].copy_from_slice(&c.arm_id.to_le_bytes());
+    for (i, x) in c.tau.iter().enumerate() {
+        b[16 + 8 * i..24 + 8 * i].copy_from_slice(&x.to_le_bytes());
+    }
+    b[80..88].copy_from_slice(&c.compute_ns.to_le_bytes());
+    b[88..90].copy_from_slice(&c.flags.to_le_bytes());
+    b[90..92].copy_from_slice(&c.error.to_le_bytes());
+    b[92..94].copy_from_slice(&c.joints.to_le_bytes());
     b
+}
+
+/// The first state of the scenario's plant (what the socket rows send every tick).
+fn first_state(sc: &Scenario) -> Result<PlantState, String> {
+    struct First;
+    impl Visit for First {
+        type Out = Result<PlantState, String>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            let mut p = crate::sim::plant(sc, &arms);
+            let m = p.measure().map_err(|e| e.to_string())?;
+            Ok(PlantState::new(
+                0,
+                0,
+                arms::arm_id::<A, N, D>(&arms.plant),
+                &m,
+                0,
+            ))
+        }
+    }
+    arms::dispatch(sc, First).map_err(|e| e.to_string())?
 }
 
 enum Sock {
@@ -182,8 +250,32 @@ pub fn echo(
     s.set_timeout(Some(Duration::from_secs(5)))
         .map_err(|e| e.to_string())?;
     s.set_nonblocking(poll).map_err(|e| e.to_string())?;
-    let mut ctl = ScenarioController::<f64>::new(sc);
-    let mut buf = [0u8; 128];
+    struct Echo<'a>(&'a Sock, bool);
+    impl Visit for Echo<'_> {
+        type Out = Result<(), String>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            echo_loop::<A, N, D>(sc, &arms, self.0, self.1)
+        }
+    }
+    arms::dispatch(sc, Echo(&s, poll)).map_err(|e| e.to_string())??;
+    let (u, sy) = rt::cpu_time_ns();
+    println!("{}", (u + sy) as f64 / 1e9);
+    Ok(())
+}
+
+fn echo_loop<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    s: &Sock,
+    poll: bool,
+) -> Result<(), String> {
+    let mut ctl = crate::sim::scenario_controller::<f64, A, N, D>(sc, arms);
+    let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
+    let mut buf = [0u8; STATE_BYTES];
     let give_up = Duration::from_secs(5).as_nanos() as u64;
     let mut last = now_ns();
     loop {
@@ -201,25 +293,21 @@ pub fn echo(
             }
             Err(e) => return Err(format!("recv: {e}")),
         };
-        if n != 128 {
+        if n != STATE_BYTES {
             continue;
         }
         let state = decode_state(&buf);
         if state.flags & PlantState::END != 0 {
             break;
         }
-        let t0 = now_ns();
-        let (_, out) = ctl.step(&state.measurement());
-        let c = TorqueCommand {
-            seq: state.seq,
-            tau: [out.tau[0], out.tau[1]],
-            compute_ns: now_ns() - t0,
-            ..TorqueCommand::default()
+        let Some(m) = state.measurement::<N, D>() else {
+            return Err("the state is for another arm".into());
         };
+        let t0 = now_ns();
+        let (_, out) = ctl.step(&m);
+        let c = TorqueCommand::new(state.seq, arm_id, &out.tau, now_ns() - t0, 0, 0);
         let _ = s.send(&encode_command(&c));
     }
-    let (u, sy) = rt::cpu_time_ns();
-    println!("{}", (u + sy) as f64 / 1e9);
     Ok(())
 }
 
@@ -267,23 +355,28 @@ fn socket_row(
     // The sender busy-polls for the answer until the deadline, as the plant does.
     s.set_nonblocking(true).map_err(|e| e.to_string())?;
 
-    let mut plant = crate::sim::plant(sc).map_err(|e| e.to_string())?;
-    let m = plant.measure().map_err(|e| e.to_string())?;
+    let first = first_state(sc)?;
     let period = (sc.dt() * 1e9).round() as u64;
     let deadline = (sc.realtime.deadline * period as f64) as u64;
     let ticks = (seconds * 1e9 / period as f64) as u64;
     let mut h = Latency::default();
     let mut misses = 0;
-    let mut buf = [0u8; 40];
+    let mut buf = [0u8; COMMAND_BYTES];
     let mut next = now_ns() + 10 * period;
     for k in 0..ticks {
         sleep_until(next);
         let sent = now_ns();
-        let _ = s.send(&encode_state(&PlantState::new(k, sent, &m, 0)));
+        let _ = s.send(&encode_state(&PlantState {
+            seq: k,
+            publish_ns: sent,
+            ..first
+        }));
         let mut got = false;
         while now_ns() < sent + deadline {
             match s.recv(&mut buf) {
-                Ok(40) if u64::from_le_bytes(buf[0..8].try_into().unwrap_or([0; 8])) == k => {
+                Ok(COMMAND_BYTES)
+                    if u64::from_le_bytes(buf[0..8].try_into().unwrap_or([0; 8])) == k =>
+                {
                     h.record(now_ns() - sent);
                     got = true;
                     break;
@@ -300,12 +393,12 @@ fn socket_row(
             next += (now - next).div_ceil(period) * period;
         }
     }
-    let _ = s.send(&encode_state(&PlantState::new(
-        ticks,
-        now_ns(),
-        &m,
-        PlantState::END,
-    )));
+    let _ = s.send(&encode_state(&PlantState {
+        seq: ticks,
+        publish_ns: now_ns(),
+        flags: PlantState::END,
+        ..first
+    }));
     line.clear();
     std::io::BufRead::read_line(&mut stdout, &mut line).map_err(|e| e.to_string())?;
     let _ = child.wait();

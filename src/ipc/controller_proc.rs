@@ -9,9 +9,9 @@
 //!   widened by the recent peak of the thread's own oversleep, then busy-poll: polling latency
 //!   at a fraction of the CPU.
 use crate::alloc_count;
+use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::{Precision, Scenario};
-use crate::sim::ScenarioController;
 use crate::timing::{Latency, Percentiles};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use armloop_shared::Real;
@@ -81,20 +81,33 @@ pub fn run(
     opts: &ControllerOptions,
     out: &Path,
 ) -> Result<ControllerReport, String> {
-    match sc.controller.precision {
-        Precision::F64 => run_with::<f64>(sc, opts, out),
-        Precision::F32 => run_with::<f32>(sc, opts, out),
+    struct Run<'a>(&'a ControllerOptions, &'a Path);
+    impl Visit for Run<'_> {
+        type Out = Result<ControllerReport, String>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            match sc.controller.precision {
+                Precision::F64 => run_with::<f64, A, N, D>(sc, &arms, self.0, self.1),
+                Precision::F32 => run_with::<f32, A, N, D>(sc, &arms, self.0, self.1),
+            }
+        }
     }
+    arms::dispatch(sc, Run(opts, out)).map_err(|e| e.to_string())?
 }
 
-fn run_with<T: Real>(
+fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
+    arms: &Arms<A, N, D>,
     opts: &ControllerOptions,
     out: &Path,
 ) -> Result<ControllerReport, String> {
     let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
     let ports = services.controller_ports()?;
-    let mut ctl = ScenarioController::<T>::new(sc);
+    let mut ctl = crate::sim::scenario_controller::<T, A, N, D>(sc, arms);
+    let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
     let period = (sc.dt() * 1e9).round() as u64;
     let timeout = (opts.plant_timeout * 1e9) as u64;
     let guard = opts.guard_us * 1000;
@@ -180,18 +193,28 @@ fn run_with<T: Real>(
         last_seq = Some(state.seq);
         last_publish = state.publish_ns;
 
-        let m = state.measurement();
+        let m = match state.measurement::<N, D>() {
+            Some(m) if state.arm_id == arm_id => m,
+            _ => {
+                alloc_count::use_pool(false);
+                return Err(format!(
+                    "the plant runs another arm (N = {}, D = {}, arm id {:016x}) than this \
+                     controller (N = {N}, D = {D}, arm id {arm_id:016x}): refusing to control it",
+                    state.joints, state.task, state.arm_id
+                ));
+            }
+        };
         let t0 = now_ns();
         let (cmd, out_tick) = ctl.step(&m);
         let dt = now_ns() - t0;
-        ports.publish(TorqueCommand {
-            seq: state.seq,
-            tau: [out_tick.tau[0], out_tick.tau[1]],
-            compute_ns: dt,
-            flags: cmd.flags.bits(),
-            error: cmd.error.map_or(0, |e| e.code()),
-            reserved: 0,
-        })?;
+        ports.publish(TorqueCommand::new(
+            state.seq,
+            arm_id,
+            &out_tick.tau,
+            dt,
+            cmd.flags.bits(),
+            cmd.error.map_or(0, |e| e.code()),
+        ))?;
         compute.record(dt);
         steps += 1;
         if allocs_before.is_none() {

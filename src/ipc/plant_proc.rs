@@ -7,13 +7,14 @@
 //! running and logging, and leaves it only when re-armed by `rearm_ticks` on-time commands in a
 //! row.
 use crate::alloc_count;
-use crate::report::write_all;
+use crate::arms::{self, ArmModel, Arms, Visit};
+use crate::report::{write_all, Log};
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
 use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
 use armloop_plant::{RunResult, Status, TickOutput, TickRecord};
 use armloop_shared::msg::PlantState;
-use armloop_shared::{SVector, SerialArm};
+use armloop_shared::SVector;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::mpsc::{sync_channel, TrySendError};
@@ -85,14 +86,34 @@ pub struct PlantReport {
     pub round_trip_buckets: Vec<(f64, u64)>,
 }
 
-struct LogItem {
-    record: TickRecord<f64, 2>,
+struct LogItem<const N: usize, const D: usize> {
+    record: TickRecord<f64, N, D>,
     timing: TickTiming,
 }
 
 /// Runs the plant process; writes log.csv, summary.json, error.svg, ticks.csv and timing.json
 /// into `out`.
 pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport, String> {
+    struct Run<'a>(&'a PlantOptions, &'a Path);
+    impl Visit for Run<'_> {
+        type Out = Result<PlantReport, String>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            run_typed(sc, &arms, self.0, self.1)
+        }
+    }
+    arms::dispatch(sc, Run(opts, out)).map_err(|e| e.to_string())?
+}
+
+fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    opts: &PlantOptions,
+    out: &Path,
+) -> Result<PlantReport, String> {
     let (_node, services, warnings) = super::start("plant", &opts.service, &opts.rt)?;
     let ports = services.plant_ports()?;
 
@@ -108,7 +129,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     }
 
     let ticks = sc.ticks();
-    let (tx, rx) = sync_channel::<LogItem>(4096);
+    let (tx, rx) = sync_channel::<LogItem<N, D>>(4096);
     let logger = std::thread::spawn(move || {
         let mut records = Vec::with_capacity(ticks as usize);
         let mut timings = Vec::with_capacity(ticks as usize);
@@ -119,12 +140,14 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         (records, timings)
     });
 
-    let mut plant = crate::sim::plant(sc).map_err(|e| e.to_string())?;
-    let traj = sc.trajectory::<f64>();
+    let mut plant = crate::sim::plant(sc, arms);
+    let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
+    let traj = arms::trajectory::<f64, D>(sc);
     let rtc = &sc.realtime;
     let period = (sc.dt() * 1e9).round() as u64;
     let deadline = (rtc.deadline * period as f64) as u64;
-    let damping = SVector::<f64, 2>::new(rtc.safe_stop_damping[0], rtc.safe_stop_damping[1]);
+    let damping_v = sc.safe_stop_damping().map_err(|e| e.to_string())?;
+    let damping = SVector::<f64, N>::from_fn(|i, _| damping_v[i]);
 
     let mut lateness = Latency::default();
     let mut round_trip = Latency::default();
@@ -136,7 +159,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     let mut miss_run = 0u64;
     let mut rearm_run = 0u64;
     let mut safe_stop = false;
-    let mut tau = SVector::<f64, 2>::zeros();
+    let mut tau = SVector::<f64, N>::zeros();
     let mut flags = 0u16;
     let mut status = Status::Ok;
 
@@ -167,7 +190,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         };
         let state_flags = if safe_stop { PlantState::SAFE_STOP } else { 0 };
         let published = now_ns();
-        ports.publish(PlantState::new(k, published, &meas, state_flags))?;
+        ports.publish(PlantState::new(k, published, arm_id, &meas, state_flags))?;
 
         // Wait for the answer to k until the deadline, measured from the nominal slot (so a late
         // wake-up eats into it, as it would on a real robot); discard and count older answers.
@@ -179,7 +202,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
                 .receive()
                 .map_err(|e| format!("receive: {e}"))?
             {
-                if c.seq == k {
+                if c.seq == k && c.arm_id == arm_id {
                     answer = Some((*c, now_ns()));
                 } else if c.seq < k {
                     counts.late_arrivals += 1;
@@ -209,8 +232,10 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
                 }
             }
             if !safe_stop {
-                tau = SVector::<f64, 2>::new(c.tau[0], c.tau[1]);
-                flags = c.flags;
+                if let Some(t) = c.torque::<N>() {
+                    tau = t;
+                    flags = c.flags;
+                }
             }
         } else {
             counts.misses += 1;
@@ -281,6 +306,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     let end = PlantState::new(
         counts.ticks,
         now_ns(),
+        arm_id,
         &plant
             .measure()
             .unwrap_or(armloop_shared::Measurement::zeros()),
@@ -295,7 +321,7 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
         .join()
         .map_err(|_| "log thread panicked".to_string())?;
 
-    let run = RunResult { records, status };
+    let run = Log::of(&RunResult { records, status });
     write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
     let mut w = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
     for t in &timings {

@@ -1,0 +1,101 @@
+//! The chain as a [`SerialArm`]: one pass shares the placements between FK, J, J̇q̇, RNEA and
+//! CRBA.
+use super::Chain;
+use crate::spatial::Vec3;
+use crate::task::{task_point, task_rows};
+use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics};
+use nalgebra::{SMatrix, SVector};
+
+impl<T: Real, const N: usize, const D: usize> Kinematics<T, N, D> for Chain<T, N> {
+    fn forward_kinematics(&self, q: &SVector<T, N>) -> SVector<T, D> {
+        task_point(&self.forward_kinematics_frame(q))
+    }
+
+    fn jacobian(&self, q: &SVector<T, N>) -> SMatrix<T, D, N> {
+        task_rows(&self.jacobian6(q))
+    }
+
+    fn jacobian_dot_qdot(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, D> {
+        task_rows(&self.jacobian_dot_qdot6(q, qd))
+    }
+
+    fn kinematics(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> TaskKinematics<T, N, D> {
+        let local = self.local_placements(q);
+        let world = self.world_placements(&local);
+        let tip = self.tip_placement(&world);
+        let jdqd = self.jacobian_dot_qdot_on(&local, qd, &tip);
+        TaskKinematics {
+            x: task_point(&tip),
+            jacobian: task_rows(&self.jacobian_from(&world, &tip.pos)),
+            jdot_qdot: task_rows(&jdqd),
+        }
+    }
+}
+
+impl<T: Real, const N: usize> Dynamics<T, N> for Chain<T, N> {
+    fn mass_matrix(&self, q: &SVector<T, N>) -> SMatrix<T, N, N> {
+        self.crba(q)
+    }
+
+    fn gravity(&self, q: &SVector<T, N>) -> SVector<T, N> {
+        let z = SVector::zeros();
+        self.rnea_on(&self.local_placements(q), &z, &z, true).tau
+    }
+
+    fn bias(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, N> {
+        self.rnea_on(&self.local_placements(q), qd, &SVector::zeros(), true)
+            .tau
+    }
+
+    fn potential_energy(&self, q: &SVector<T, N>) -> T {
+        let world = self.world_placements(&self.local_placements(q));
+        let mut e = T::zero();
+        for (l, w) in self.links().iter().zip(&world) {
+            // m gᵀ c in the base: the first moment h = m c moved to the base.
+            let h0: Vec3<T> = w.rot * l.inertia.h + w.pos * l.inertia.mass;
+            e -= self.gravity_vector().dot(&h0);
+        }
+        e
+    }
+
+    fn inverse_dynamics(
+        &self,
+        q: &SVector<T, N>,
+        qd: &SVector<T, N>,
+        qdd: &SVector<T, N>,
+    ) -> SVector<T, N> {
+        self.rnea(q, qd, qdd)
+    }
+
+    fn forward_dynamics(
+        &self,
+        q: &SVector<T, N>,
+        qd: &SVector<T, N>,
+        tau: &SVector<T, N>,
+    ) -> Option<SVector<T, N>> {
+        self.forward_dynamics_chol(q, qd, tau)
+    }
+}
+
+impl<T: Real, const N: usize, const D: usize> SerialArm<T, N, D> for Chain<T, N> {
+    fn terms(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> ArmTerms<T, N, D> {
+        let local = self.local_placements(q);
+        let world = self.world_placements(&local);
+        let tip = self.tip_placement(&world);
+        let pass = self.rnea_on(&local, qd, &SVector::zeros(), true);
+        // The pass's acceleration carries the base's −g; J̇q̇ wants it without: take off −g
+        // seen in the last joint's frame.
+        let mut a = pass.a_last;
+        if N > 0 {
+            a.lin += world[N - 1].rot.transpose() * *self.gravity_vector();
+        }
+        let jdqd = self.tip_bias_from(&pass.v_last, &a, &tip);
+        ArmTerms {
+            x: task_point(&tip),
+            jacobian: task_rows(&self.jacobian_from(&world, &tip.pos)),
+            jdot_qdot: task_rows(&jdqd),
+            mass: self.crba_on(&local),
+            bias: pass.tau,
+        }
+    }
+}

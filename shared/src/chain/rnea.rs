@@ -1,0 +1,80 @@
+//! RNEA: the recursive Newton–Euler algorithm for inverse dynamics, τ = M q̈ + h(q, q̇).
+//!
+//! Gravity enters as a base acceleration of −g, so the same pass gives G(q) at q̇ = q̈ = 0 and
+//! h(q, q̇) = C(q, q̇) q̇ + G(q) + D q̇ at q̈ = 0.
+use super::Chain;
+use crate::spatial::{Force, Motion, Placement};
+use crate::Real;
+use nalgebra::SVector;
+
+/// What one RNEA pass leaves behind besides τ: the spatial velocity and acceleration of the
+/// last joint frame (the acceleration includes the base's −g).
+#[derive(Clone, Copy, Debug)]
+pub struct RneaPass<T: Real, const N: usize> {
+    /// Joint torques, N·m (or forces, N).
+    pub tau: SVector<T, N>,
+    /// Velocity of the last joint frame, in its coordinates.
+    pub v_last: Motion<T>,
+    /// Acceleration of the last joint frame, in its coordinates.
+    pub a_last: Motion<T>,
+}
+
+impl<T: Real, const N: usize> Chain<T, N> {
+    /// τ = RNEA(q, q̇, q̈) on given local placements; `with_gravity` selects the base's −g.
+    /// The viscous damping D q̇ is included.
+    #[inline]
+    pub fn rnea_on(
+        &self,
+        local: &[Placement<T>; N],
+        qd: &SVector<T, N>,
+        qdd: &SVector<T, N>,
+        with_gravity: bool,
+    ) -> RneaPass<T, N> {
+        let mut f = [Force::zero(); N];
+        let mut v = Motion::zero();
+        let mut a = Motion {
+            lin: if with_gravity {
+                -*self.gravity_vector()
+            } else {
+                crate::spatial::Vec3::zeros()
+            },
+            ang: crate::spatial::Vec3::zeros(),
+        };
+        for i in 0..N {
+            let s = self.subspace(i);
+            let vj = s.scale(qd[i]);
+            v = local[i].act_inv_motion(&v).add(&vj);
+            a = local[i]
+                .act_inv_motion(&a)
+                .add(&s.scale(qdd[i]))
+                .add(&v.cross(&vj));
+            let inertia = &self.links()[i].inertia;
+            f[i] = inertia
+                .mul_motion(&a)
+                .add(&v.cross_force(&inertia.mul_motion(&v)));
+        }
+        let mut tau = SVector::<T, N>::zeros();
+        for i in (0..N).rev() {
+            tau[i] = self.subspace(i).dot(&f[i]) + self.links()[i].damping * qd[i];
+            if i > 0 {
+                let up = local[i].act_force(&f[i]);
+                f[i - 1] = f[i - 1].add(&up);
+            }
+        }
+        RneaPass {
+            tau,
+            v_last: v,
+            a_last: a,
+        }
+    }
+
+    /// τ = M(q) q̈ + h(q, q̇).
+    pub fn rnea(
+        &self,
+        q: &SVector<T, N>,
+        qd: &SVector<T, N>,
+        qdd: &SVector<T, N>,
+    ) -> SVector<T, N> {
+        self.rnea_on(&self.local_placements(q), qd, qdd, true).tau
+    }
+}

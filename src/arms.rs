@@ -1,0 +1,481 @@
+//! From a scenario to typed arms: the one place where the shell's runtime choice of arm meets
+//! the core's compile-time shapes (`N` joints, `D` task dimensions).
+//!
+//! [`dispatch`] builds the [`Arms`] of a scenario (the plant's true arm, the controller's
+//! dynamics model, its believed kinematics and the start) for the arm's shape and hands them to
+//! a [`Visit`], whose one generic method every command (sim, plant, controller, bench)
+//! implements once. The shapes a URDF arm may have are listed in [`SHAPES`].
+use crate::scenario::{
+    ArmKind, JacobianErrorSpec, LawKind, Scenario, ScenarioError, TrajectorySpec,
+};
+use armloop_controller::{Controller, GuardedInverse, JacobianModel, Posture, Trajectory};
+use armloop_shared::spatial::Vec3;
+use armloop_shared::task::rotation_log;
+use armloop_shared::{task_error, Chain, Kinematics, Real, SVector, SerialArm, TwoLink};
+use std::fmt::Debug;
+
+/// An arm model the shell can run in either precision.
+pub trait ArmModel<const N: usize, const D: usize>:
+    SerialArm<f64, N, D> + Copy + Debug + Send + Sync + 'static
+{
+    /// The same model in scalar `T`.
+    type Cast<T: Real>: SerialArm<T, N, D> + Copy + Debug + Send;
+    /// Converts.
+    fn cast_to<T: Real>(&self) -> Self::Cast<T>;
+    /// A name for messages: `two_link` or `chain`.
+    fn family(&self) -> &'static str;
+}
+
+impl ArmModel<2, 2> for TwoLink<f64> {
+    type Cast<T: Real> = TwoLink<T>;
+    fn cast_to<T: Real>(&self) -> TwoLink<T> {
+        self.cast()
+    }
+    fn family(&self) -> &'static str {
+        "two_link"
+    }
+}
+
+impl<const N: usize, const D: usize> ArmModel<N, D> for Chain<f64, N> {
+    type Cast<T: Real> = Chain<T, N>;
+    fn cast_to<T: Real>(&self) -> Chain<T, N> {
+        self.cast()
+    }
+    fn family(&self) -> &'static str {
+        "chain"
+    }
+}
+
+/// The typed arms of a scenario.
+#[derive(Clone, Copy, Debug)]
+pub struct Arms<A, const N: usize, const D: usize> {
+    /// The plant's true arm (with its tool and payload).
+    pub plant: A,
+    /// The controller's dynamics model (the plant's, less what `dynamics_error` hides).
+    pub model: A,
+    /// The controller's believed kinematics under a parametric Jacobian error.
+    pub believed: Option<A>,
+    /// The start: joint angles at rest.
+    pub q0: SVector<f64, N>,
+}
+
+/// A command's work on the arms of one shape.
+pub trait Visit {
+    /// What it returns.
+    type Out;
+    /// Runs on typed arms.
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> Self::Out;
+}
+
+/// (N, D) shapes of URDF arms that the shell is built for. Another shape is one line in
+/// `dispatch` (and some compile time).
+pub const SHAPES: [(usize, usize); 9] = [
+    (2, 2),
+    (3, 2),
+    (3, 3),
+    (4, 3),
+    (5, 3),
+    (6, 3),
+    (6, 6),
+    (7, 3),
+    (7, 6),
+];
+
+fn err(field: &str, message: impl Into<String>) -> ScenarioError {
+    ScenarioError {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Builds the arms of `sc` for its shape and runs `v` on them.
+pub fn dispatch<V: Visit>(sc: &Scenario, v: V) -> Result<V::Out, ScenarioError> {
+    if sc.arm.kind == ArmKind::TwoLink {
+        let arms = two_link_arms(sc)?;
+        return Ok(v.visit(sc, arms));
+    }
+    macro_rules! shapes {
+        ($(($n:literal, $d:literal)),*) => {
+            match sc.dims() {
+                $(($n, $d) => Ok(v.visit(sc, chain_arms::<$n, $d>(sc)?)),)*
+                (n, d) => Err(err(
+                    "arm",
+                    format!(
+                        "an arm of {n} joints on a {d}-dimensional task is not built in; \
+                         built: {SHAPES:?} (N, D)"
+                    ),
+                )),
+            }
+        };
+    }
+    shapes!(
+        (2, 2),
+        (3, 2),
+        (3, 3),
+        (4, 3),
+        (5, 3),
+        (6, 3),
+        (6, 6),
+        (7, 3),
+        (7, 6)
+    )
+}
+
+/// The arms of a scenario of the paper's 2-link arm.
+pub fn two_link_arms(sc: &Scenario) -> Result<Arms<TwoLink<f64>, 2, 2>, ScenarioError> {
+    let plant = sc.plant_arm();
+    let exact = sc.controller.law == LawKind::Exact;
+    let model = if exact {
+        plant
+    } else {
+        sc.with_override(sc.dynamics_error.as_ref())
+    };
+    let believed = match (&sc.jacobian_error, exact) {
+        (JacobianErrorSpec::Parametric { l1, l2, .. }, false) => {
+            let mut b = model;
+            b.l1 = l1.unwrap_or(sc.arm.l1);
+            b.l2 = l2.unwrap_or(sc.arm.l2);
+            Some(b)
+        }
+        _ => None,
+    };
+    Ok(Arms {
+        plant,
+        model,
+        believed,
+        q0: sc.initial_joints_two_link()?,
+    })
+}
+
+fn chain_arms<const N: usize, const D: usize>(
+    sc: &Scenario,
+) -> Result<Arms<Chain<f64, N>, N, D>, ScenarioError> {
+    let urdf = sc
+        .urdf
+        .as_ref()
+        .ok_or_else(|| err("arm.path", "the URDF was not loaded"))?;
+    let arm = urdf
+        .chain::<N>(sc.gravity())
+        .map_err(|e| err("arm.path", e.to_string()))?;
+    let payload = sc
+        .dynamics_error
+        .as_ref()
+        .and_then(|o| o.payload)
+        .unwrap_or(0.0);
+    let plant = if payload > 0.0 {
+        arm.with_payload(payload)
+    } else {
+        arm
+    };
+    let exact = sc.controller.law == LawKind::Exact;
+    let model = if exact { plant } else { arm };
+    let believed = match (&sc.jacobian_error, exact) {
+        (
+            JacobianErrorSpec::Parametric {
+                tool, joint_offset, ..
+            },
+            false,
+        ) => {
+            // The believed tool replaces the plant's tool on the same tip link.
+            let mut sel_tool = armloop_urdf::pose_placement([0.0; 3], [0.0; 3]);
+            if let Some(t) = tool {
+                sel_tool = armloop_urdf::pose_placement(t.xyz, t.rpy);
+            }
+            let plant_tool = sc
+                .arm
+                .tool
+                .map(|t| armloop_urdf::pose_placement(t.xyz, t.rpy))
+                .unwrap_or(armloop_urdf::pose_placement([0.0; 3], [0.0; 3]));
+            // tip = link ∘ tool: take the plant's tool off, put the believed one on.
+            let inv = armloop_shared::spatial::Placement {
+                rot: plant_tool.rot.transpose(),
+                pos: -(plant_tool.rot.transpose() * plant_tool.pos),
+            };
+            let link = arm.tip().compose(&inv);
+            let mut b = model.with_tip(link.compose(&sel_tool));
+            if let Some(o) = joint_offset {
+                let off: [f64; N] = std::array::from_fn(|i| o[i]);
+                b = b.with_joint_offsets(&off);
+            }
+            Some(b)
+        }
+        _ => None,
+    };
+    let q0 = initial_joints_chain::<N, D>(sc, &plant)?;
+    Ok(Arms {
+        plant,
+        model,
+        believed,
+        q0,
+    })
+}
+
+/// The start seed of a URDF arm.
+fn seed<const N: usize>(sc: &Scenario) -> SVector<f64, N> {
+    match &sc.start.q {
+        Some(q) => SVector::from_fn(|i, _| q[i]),
+        None => SVector::zeros(),
+    }
+}
+
+/// Inverse kinematics by damped Newton steps from `q`, with the guarded inverse: the joint
+/// configuration whose task coordinates are `target`, or `None` if it does not converge.
+pub fn inverse_kinematics<K: Kinematics<f64, N, D>, const N: usize, const D: usize>(
+    arm: &K,
+    target: &SVector<f64, D>,
+    mut q: SVector<f64, N>,
+) -> Option<SVector<f64, N>> {
+    let inv = GuardedInverse::<f64>::default();
+    for _ in 0..200 {
+        let e = task_error(target, &arm.forward_kinematics(&q));
+        if e.amax() < 1e-10 {
+            return Some(q);
+        }
+        let (dq, _) = inv.solve(&arm.jacobian(&q), &e);
+        // A step of at most 0.3 rad keeps Newton inside its basin.
+        let scale = (0.3 / dq.amax().max(1e-300)).min(1.0);
+        q += dq * scale;
+        if !q.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+    }
+    None
+}
+
+fn initial_joints_chain<const N: usize, const D: usize>(
+    sc: &Scenario,
+    arm: &Chain<f64, N>,
+) -> Result<SVector<f64, N>, ScenarioError> {
+    let off = match &sc.start.offset {
+        Some(o) => o.values("start.offset", D)?,
+        None => vec![0.0; D],
+    };
+    let mut x0 = trajectory::<f64, D>(sc).sample(0.0).x;
+    for i in 0..D {
+        x0[i] += off[i];
+    }
+    let q = inverse_kinematics(arm, &x0, seed::<N>(sc)).ok_or_else(|| {
+        err(
+            "start",
+            format!(
+                "no joint configuration reaches the start point {:?}",
+                x0.as_slice()
+            ),
+        )
+    })?;
+    within_limits(arm, &q).map_err(|m| err("start", m))?;
+    Ok(q)
+}
+
+fn within_limits<const N: usize>(arm: &Chain<f64, N>, q: &SVector<f64, N>) -> Result<(), String> {
+    for (i, l) in arm.links().iter().enumerate() {
+        if q[i] < l.limits.lower || q[i] > l.limits.upper {
+            return Err(format!(
+                "joint {} at {:.3} rad is outside its limits [{:.3}, {:.3}]",
+                i + 1,
+                q[i],
+                l.limits.lower,
+                l.limits.upper
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Validation that needs the typed arms: the start, and a reference that stays reachable.
+pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
+    struct Check;
+    impl Visit for Check {
+        type Out = Result<(), ScenarioError>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            if sc.arm.kind == ArmKind::TwoLink {
+                return sc.check_reachable_two_link();
+            }
+            // Walk the reference at up to 2 000 points, following it by inverse kinematics
+            // from the start: every point must be reached inside the joint limits and away
+            // from a singularity (Hadamard ratio of J at least a fifth of singular_ratio).
+            let traj = trajectory::<f64, D>(sc);
+            let samples = sc.ticks().clamp(1, 2000);
+            let min_ratio = 0.2 * sc.controller.singular_ratio;
+            let mut q = arms.q0;
+            for s in 0..=samples {
+                let t = sc.duration * s as f64 / samples as f64;
+                let x = traj.sample(t).x;
+                let Some(next) = inverse_kinematics(&arms.plant, &x, q) else {
+                    return Err(err(
+                        "trajectory",
+                        format!(
+                            "the reference at t = {t:.3} s, {:?}, is out of reach",
+                            x.as_slice()
+                        ),
+                    ));
+                };
+                q = next;
+                let j: armloop_shared::SMatrix<f64, D, N> = arms.plant.jacobian(&q);
+                let h = GuardedInverse::<f64>::ratio(&j);
+                if h < min_ratio {
+                    return Err(err(
+                        "trajectory",
+                        format!(
+                            "the reference at t = {t:.3} s passes through a singularity \
+                             (Hadamard ratio {h:.4} < {min_ratio:.4})"
+                        ),
+                    ));
+                }
+            }
+            Ok(())
+        }
+    }
+    if sc.arm.kind == ArmKind::Urdf && sc.urdf.is_none() {
+        return Ok(()); // not loaded (a scenario built in code); checked when it is
+    }
+    dispatch(sc, Check)?
+}
+
+/// The rotation vector of URDF roll-pitch-yaw.
+fn rpy_rotvec(rpy: &[f64; 3]) -> Vec3<f64> {
+    rotation_log(&armloop_urdf::pose_placement([0.0; 3], *rpy).rot)
+}
+
+/// The reference of `sc` in scalar `T` and task dimension `D`.
+pub fn trajectory<T: Real, const D: usize>(sc: &Scenario) -> Trajectory<T, D> {
+    let pt = |p: &[f64], o: &Option<[f64; 3]>| {
+        let mut v = SVector::<T, D>::zeros();
+        for i in 0..D.min(3).min(p.len()) {
+            v[i] = T::lit(p[i]);
+        }
+        if D == 6 {
+            let r = rpy_rotvec(&o.unwrap_or([0.0; 3]));
+            for i in 0..3 {
+                v[3 + i] = T::lit(r[i]);
+            }
+        }
+        v
+    };
+    let dir = |a: [f64; 3]| {
+        let mut v = SVector::<T, D>::zeros();
+        for i in 0..D.min(3) {
+            v[i] = T::lit(a[i]);
+        }
+        v
+    };
+    match &sc.trajectory {
+        TrajectorySpec::Hold { point, orientation } => Trajectory::Hold {
+            point: pt(point, orientation),
+        },
+        TrajectorySpec::Circle {
+            center,
+            radius,
+            period,
+            phase,
+            normal,
+            orientation,
+        } => {
+            // The plane's axes: x and y for a planar task or the default normal z; otherwise
+            // u ⟂ n (from the base axis least aligned with n) and v = n × u.
+            let (u, v) = match normal {
+                None => ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+                Some(nv) => {
+                    let n = Vec3::new(nv[0], nv[1], nv[2]).normalize();
+                    let a = if n[0].abs() < 0.9 {
+                        Vec3::x()
+                    } else {
+                        Vec3::y()
+                    };
+                    let u = (a - n * n.dot(&a)).normalize();
+                    let v = n.cross(&u);
+                    ([u[0], u[1], u[2]], [v[0], v[1], v[2]])
+                }
+            };
+            Trajectory::Circle {
+                center: pt(center, orientation),
+                u: dir(u),
+                v: dir(v),
+                radius: T::lit(*radius),
+                omega: T::lit(2.0 * std::f64::consts::PI / period),
+                phase: T::lit(*phase),
+            }
+        }
+        TrajectorySpec::Line {
+            from,
+            to,
+            duration,
+            from_orientation,
+            to_orientation,
+        } => Trajectory::Line {
+            from: pt(from, from_orientation),
+            to: pt(to, &to_orientation.or(*from_orientation)),
+            duration: T::lit(*duration),
+        },
+        TrajectorySpec::Quintic {
+            from,
+            to,
+            duration,
+            from_orientation,
+            to_orientation,
+        } => Trajectory::Quintic {
+            from: pt(from, from_orientation),
+            to: pt(to, &to_orientation.or(*from_orientation)),
+            duration: T::lit(*duration),
+        },
+    }
+}
+
+/// The controller of `sc` on its arms, in scalar `T`.
+pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+) -> Controller<T, A::Cast<T>, N, D> {
+    let c = &sc.controller;
+    let exact = c.law == LawKind::Exact;
+    let jacobian = match (exact, &sc.jacobian_error, &arms.believed) {
+        (true, _, _) | (false, JacobianErrorSpec::None, _) => JacobianModel::Exact,
+        (false, JacobianErrorSpec::Scalar { k }, _) => JacobianModel::Scalar { k: T::lit(*k) },
+        (false, JacobianErrorSpec::Parametric { .. }, Some(b)) => {
+            JacobianModel::Parametric(b.cast_to::<T>())
+        }
+        (false, JacobianErrorSpec::Parametric { .. }, None) => JacobianModel::Exact,
+    };
+    let vn = |v: &[f64]| SVector::<T, N>::from_fn(|i, _| T::lit(v[i]));
+    let posture = c.posture.as_ref().filter(|_| N > D).map(|p| Posture {
+        q0: match &p.q0 {
+            Some(q) => vn(q),
+            None => arms.q0.map(T::lit),
+        },
+        kp: vn(&p.kp.values("", N).unwrap_or(vec![0.0; N])),
+        kv: vn(&p.kv.values("", N).unwrap_or(vec![0.0; N])),
+    });
+    Controller {
+        model: arms.model.cast_to::<T>(),
+        jacobian,
+        law: sc.law(),
+        gains: sc.gains(),
+        posture,
+        inverse: sc.inverse(),
+        torque_limit: c
+            .torque_limit
+            .as_ref()
+            .and_then(|t| t.values("", N).ok())
+            .map(|v| vn(&v)),
+    }
+}
+
+/// The identity of an arm model on the wire: FNV-1a over its shape and every parameter (its
+/// `Debug` form writes each float so that it parses to the same bits).
+pub fn arm_id<A: Debug, const N: usize, const D: usize>(arm: &A) -> u64 {
+    let text = format!("{N}/{D}/{arm:?}");
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
