@@ -1,7 +1,8 @@
 //! No heap allocation on the control path: 10⁴ controller steps (each law, f32 and f64) and
-//! 10⁴ plant steps under a counting global allocator.
+//! 10⁴ plant steps under a counting global allocator, on the paper's arm and on the Panda.
 use armloop::alloc_count::{this_thread as allocations, Counting};
-use armloop::sim::ScenarioController;
+use armloop::arms::{dispatch, ArmModel, Arms, Visit};
+use armloop::scenario::{LawKind, Precision};
 use armloop::Scenario;
 
 #[global_allocator]
@@ -17,10 +18,30 @@ fn scenario(law: &str, precision: &str) -> Scenario {
     .unwrap()
 }
 
-fn steps_without_allocating<T: armloop_shared::Real>(law: &str, precision: &str) {
-    let sc = scenario(law, precision);
-    let mut plant = armloop::sim::plant(&sc).unwrap();
-    let mut ctl = ScenarioController::<T>::new(&sc);
+struct Steps(&'static str);
+
+impl Visit for Steps {
+    type Out = u64;
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> u64 {
+        match sc.controller.precision {
+            Precision::F64 => count::<f64, A, N, D>(sc, &arms, self.0),
+            Precision::F32 => count::<f32, A, N, D>(sc, &arms, self.0),
+        }
+    }
+}
+
+/// Heap calls over 10⁴ closed-loop ticks (controller step and plant step) after one warm-up.
+fn count<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    label: &str,
+) -> u64 {
+    let mut plant = armloop::sim::plant(sc, arms);
+    let mut ctl = armloop::sim::scenario_controller::<T, A, N, D>(sc, arms);
     // Warm up once: any lazy initialisation happens here, before the loop is measured.
     let m = plant.measure().unwrap();
     let (_, out) = ctl.step(&m);
@@ -32,23 +53,42 @@ fn steps_without_allocating<T: armloop_shared::Real>(law: &str, precision: &str)
         plant.advance(&out.tau).unwrap();
     }
     let during = allocations() - before;
-    assert_eq!(
-        during, 0,
-        "{law}/{precision}: {during} allocations in 10^4 ticks"
-    );
-    assert_eq!(ctl.state().steps, 10_001);
+    assert_eq!(ctl.state().steps, 10_001, "{label}");
+    during
+}
+
+fn steps_without_allocating(sc: Scenario, label: &'static str) {
+    let during = dispatch(&sc, Steps(label)).unwrap();
+    assert_eq!(during, 0, "{label}: {during} allocations in 10^4 ticks");
 }
 
 #[test]
 fn control_path_does_not_allocate() {
     for law in ["paper", "naive", "exact"] {
-        steps_without_allocating::<f64>(law, "f64");
-        steps_without_allocating::<f32>(law, "f32");
+        steps_without_allocating(scenario(law, "f64"), "two_link f64");
+        steps_without_allocating(scenario(law, "f32"), "two_link f32");
     }
     // The counter does count: a Vec allocates.
     let before = allocations();
     let v: Vec<u64> = Vec::with_capacity(4);
     assert!(allocations() > before && v.capacity() >= 4);
+}
+
+#[test]
+fn panda_control_path_does_not_allocate() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/panda-circle.toml");
+    for (law, precision) in [
+        (LawKind::Paper, Precision::F64),
+        (LawKind::Paper, Precision::F32),
+        (LawKind::Naive, Precision::F64),
+        (LawKind::Exact, Precision::F64),
+    ] {
+        let mut sc = Scenario::load(&path).unwrap();
+        sc.duration = 11.0;
+        sc.controller.law = law;
+        sc.controller.precision = precision;
+        steps_without_allocating(sc, "panda");
+    }
 }
 
 #[test]

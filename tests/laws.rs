@@ -19,17 +19,8 @@ const HOLD: &str = "kind = \"hold\"\npoint = [0.5, 5.0]";
 
 fn errors(sc: &Scenario) -> (Vec<f64>, Vec<[f64; 2]>, Status) {
     let run = simulate(sc).expect("runs");
-    let t = run.records.iter().map(|r| r.meas.t).collect();
-    let e = run
-        .records
-        .iter()
-        .map(|r| {
-            [
-                r.out.reference[0] - r.meas.x[0],
-                r.out.reference[1] - r.meas.x[1],
-            ]
-        })
-        .collect();
+    let t = run.rows.iter().map(|r| r.t).collect();
+    let e = run.rows.iter().map(|r| [r.e[0], r.e[1]]).collect();
     (t, e, run.status)
 }
 
@@ -92,10 +83,11 @@ fn literal_paper_law_is_stable_at_k_0_4_and_diverges_at_k_0_6() {
     let s = summarize("unstable", &run);
     assert!(!s.ok && s.status.starts_with("diverged at t = "));
     // No record after the blow-up holds a non-finite number.
-    assert!(run
-        .records
-        .iter()
-        .all(|r| r.meas.first_non_finite().is_none() && r.out.tau.iter().all(|x| x.is_finite())));
+    assert!(run.rows.iter().all(|r| {
+        [&r.q, &r.qd, &r.qdd, &r.x, &r.xd, &r.xdd, &r.tau]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+    }));
 }
 
 #[test]
@@ -171,12 +163,15 @@ fn f32_controller_agrees_with_f64() {
         3.0,
     );
     let (a, b) = (simulate(&s64).unwrap(), simulate(&s32).unwrap());
-    assert_eq!(a.records.len(), b.records.len());
+    assert_eq!(a.rows.len(), b.rows.len());
     let mut worst_x = 0.0f64;
     let mut worst_tau = 0.0f64;
-    for (r, s) in a.records.iter().zip(&b.records) {
-        worst_x = worst_x.max((r.meas.x - s.meas.x).amax());
-        worst_tau = worst_tau.max((r.out.tau - s.out.tau).amax() / (1.0 + r.out.tau.amax()));
+    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for (r, s) in a.rows.iter().zip(&b.rows) {
+        let dx: Vec<f64> = r.x.iter().zip(&s.x).map(|(a, b)| a - b).collect();
+        let dt: Vec<f64> = r.tau.iter().zip(&s.tau).map(|(a, b)| a - b).collect();
+        worst_x = worst_x.max(amax(&dx));
+        worst_tau = worst_tau.max(amax(&dt) / (1.0 + amax(&r.tau)));
     }
     println!("f32 vs f64: max |ΔX| {worst_x:.2e} m, max relative Δτ {worst_tau:.2e}");
     // f32 has a 6e-8 relative epsilon; through the closed loop over 3 s the positions stay

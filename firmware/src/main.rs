@@ -14,7 +14,7 @@ use armloop_controller::{
     ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
     PaperLaw, Reference, Trajectory,
 };
-use armloop_shared::{rk4_step, JointState, Measurement, SVector, SerialArm, TwoLink};
+use armloop_shared::{rk4_step, JointState, Kinematics, Measurement, SVector, TwoLink};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
@@ -59,7 +59,7 @@ enum Kind {
     Exact,
 }
 
-fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2> {
+fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2, 2> {
     let arm = TwoLink::<f32>::paper();
     let (jacobian, law) = match kind {
         Kind::Paper => (

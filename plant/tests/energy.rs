@@ -1,6 +1,6 @@
 //! Energy is conserved with τ = 0 and no friction; friction dissipates it.
 use armloop_plant::{rk4_step, JointState};
-use armloop_shared::{JointFriction, SVector, SerialArm, TwoLink};
+use armloop_shared::{Dynamics, JointFriction, SVector, TwoLink};
 
 fn drift_over(arm: &TwoLink<f64>, seconds: f64, h: f64) -> (f64, f64) {
     let mut s = JointState {

@@ -47,7 +47,7 @@ pub enum Elbow {
 /// link 1; gravity acts along −y.
 ///
 /// ```
-/// use armloop_shared::{SerialArm, TwoLink, SVector};
+/// use armloop_shared::{Kinematics, SVector, TwoLink};
 /// let arm = TwoLink::<f64>::paper();
 /// let x = arm.forward_kinematics(&SVector::<f64, 2>::new(0.0, 0.0));
 /// assert_eq!((x[0], x[1]), (6.0, 0.0));

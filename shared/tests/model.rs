@@ -1,5 +1,5 @@
 //! The 2-link model against finite differences and the structure of Lagrangian dynamics.
-use armloop_shared::{Elbow, SMatrix, SVector, SerialArm, TwoLink};
+use armloop_shared::{Dynamics, Elbow, Kinematics, SMatrix, SVector, SerialArm, TwoLink};
 
 type V2 = SVector<f64, 2>;
 

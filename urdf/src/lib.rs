@@ -308,7 +308,7 @@ pub fn parse(file: &str, text: &str, sel: &Selection) -> Result<UrdfArm, UrdfErr
                 velocity: j.limit.velocity,
                 effort: j.limit.effort,
             };
-            if !(limits.lower <= limits.upper) {
+            if limits.lower.is_nan() || limits.upper.is_nan() || limits.lower > limits.upper {
                 return Err(pos.err("joint", &j.name, "<limit> lower is above upper"));
             }
             if !(limits.velocity > 0.0 && limits.effort > 0.0) {

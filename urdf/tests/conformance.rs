@@ -1,6 +1,6 @@
 //! One conformance suite, run on every arm model: the paper's `TwoLink` in closed form, the
 //! chain of the 2-link URDF, the UR5 and the Panda (each on its task spaces).
-use armloop_shared::{task_error, Dynamics, Kinematics, SMatrix, SVector, SerialArm, TwoLink};
+use armloop_shared::{task_error, Dynamics, SMatrix, SVector, SerialArm, TwoLink};
 use armloop_urdf::{load, Selection, URDF_GRAVITY};
 use rand::{Rng, SeedableRng};
 use std::path::Path;
@@ -19,7 +19,7 @@ fn robot(file: &str, base: &str, tip: &str, locks: &[(&str, f64)]) -> armloop_ur
 /// The Panda's URDF gives every joint 0.003 N·m·s/rad of viscous damping; the conservative
 /// checks (energy, Ṁ − 2C) need it off, so the suite runs on the undamped chain and
 /// `damping_dissipates` checks the damped one.
-pub fn panda_with(damped: bool) -> armloop_shared::Chain<f64, 7> {
+fn panda_with(damped: bool) -> armloop_shared::Chain<f64, 7> {
     let mut arm = robot("panda/panda.urdf", "panda_link0", "panda_hand", &[]);
     if !damped {
         arm.joints.iter_mut().for_each(|j| j.spec.damping = 0.0);
@@ -27,17 +27,17 @@ pub fn panda_with(damped: bool) -> armloop_shared::Chain<f64, 7> {
     arm.chain::<7>(URDF_GRAVITY).unwrap()
 }
 
-pub fn panda() -> armloop_shared::Chain<f64, 7> {
+fn panda() -> armloop_shared::Chain<f64, 7> {
     panda_with(false)
 }
 
-pub fn ur5() -> armloop_shared::Chain<f64, 6> {
+fn ur5() -> armloop_shared::Chain<f64, 6> {
     robot("ur5/ur5_robot.urdf", "base_link", "ee_link", &[])
         .chain::<6>(URDF_GRAVITY)
         .unwrap()
 }
 
-pub fn two_link_chain() -> armloop_shared::Chain<f64, 2> {
+fn two_link_chain() -> armloop_shared::Chain<f64, 2> {
     robot("two_link/two_link.urdf", "base", "tip", &[])
         .chain::<2>([0.0, -9.81, 0.0])
         .unwrap()

@@ -299,7 +299,10 @@ impl<T: Real, const N: usize> Chain<T, N> {
                 return fail(i, "damping", "must be finite and >= 0");
             }
             let l = &j.limits;
-            if !(l.lower <= l.upper) {
+            if l.lower
+                .partial_cmp(&l.upper)
+                .is_none_or(|o| o == core::cmp::Ordering::Greater)
+            {
                 return fail(i, "limits", "lower must be <= upper");
             }
             if !(l.velocity > T::zero() && l.effort > T::zero()) {
