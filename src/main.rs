@@ -161,6 +161,32 @@ enum Command {
         #[arg(long)]
         poll: bool,
     },
+    /// Read a serial arm from a URDF and print what was read (joints, axes, masses, limits,
+    /// M at q = 0), or with --rust the chain as Rust consts for firmware.
+    Model {
+        /// The URDF file.
+        urdf: PathBuf,
+        /// The base link.
+        #[arg(long)]
+        base: String,
+        /// The tip link (the task frame).
+        #[arg(long)]
+        tip: String,
+        /// A tool offset from the tip link, m: x,y,z.
+        #[arg(long, value_delimiter = ',', num_args = 3)]
+        tool: Option<Vec<f64>>,
+        /// Gravity in the base frame, m/s²: x,y,z (default 0,0,-9.81).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 3,
+            allow_negative_numbers = true
+        )]
+        gravity: Option<Vec<f64>>,
+        /// Write the chain as Rust source on stdout.
+        #[arg(long)]
+        rust: bool,
+    },
     /// Write the firmware's golden vectors (host f32 controller inputs and outputs).
     Golden {
         /// The Rust source file to write.
@@ -404,6 +430,14 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
+        Command::Model {
+            urdf,
+            base,
+            tip,
+            tool,
+            gravity,
+            rust,
+        } => model(&urdf, base, tip, tool, gravity, rust),
         Command::Golden { out } => match out
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)
@@ -490,4 +524,110 @@ fn run_paper(base: &Scenario, out: Option<&Path>) -> Result<(), String> {
     print!("{table}");
     println!("wrote {} and paper.json", path.display());
     Ok(())
+}
+
+/// `armloop model`: one line and exit code 2 for a bad file.
+fn model(
+    urdf: &Path,
+    base: String,
+    tip: String,
+    tool: Option<Vec<f64>>,
+    gravity: Option<Vec<f64>>,
+    rust: bool,
+) -> ExitCode {
+    let finite3 = |v: &Option<Vec<f64>>, name: &str| match v {
+        Some(v) if v.len() != 3 || !v.iter().all(|x| x.is_finite()) => {
+            Err(format!("--{name} needs three finite numbers"))
+        }
+        Some(v) => Ok(Some([v[0], v[1], v[2]])),
+        None => Ok(None),
+    };
+    let (tool, gravity) = match (finite3(&tool, "tool"), finite3(&gravity, "gravity")) {
+        (Ok(t), Ok(g)) => (t, g.unwrap_or(armloop_urdf::URDF_GRAVITY)),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let sel = armloop_urdf::Selection {
+        base,
+        tip,
+        tool: tool.map(armloop_shared::FrameSpec::translation),
+        locks: Vec::new(),
+    };
+    let arm = match armloop_urdf::load(urdf, &sel) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if rust {
+        print!("{}", arm.to_rust(gravity));
+        return ExitCode::SUCCESS;
+    }
+    println!(
+        "{} ({}): {} joints from `{}` to `{}`",
+        arm.robot,
+        arm.file,
+        arm.dof(),
+        arm.base,
+        arm.tip_link
+    );
+    println!(
+        "| joint | kind | axis | mass kg | com m | limits (rad or m; rad/s; N·m) | links merged |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for j in &arm.joints {
+        let p = &j.spec;
+        println!(
+            "| {} | {:?} | {:?} | {:.4} | {:.4?} | [{:.3}, {:.3}]; {:.3}; {:.1} | {} |",
+            j.name,
+            p.kind,
+            p.axis,
+            p.mass,
+            p.com,
+            p.limits.lower,
+            p.limits.upper,
+            p.limits.velocity,
+            p.limits.effort,
+            j.links.join(", ")
+        );
+    }
+    if !arm.locked.is_empty() {
+        println!("locked: {:?}", arm.locked);
+    }
+    println!("tip in the last joint's frame: {:?}", arm.tip.pos);
+    match print_mass(&arm, gravity) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn print_mass(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
+    fn show<const N: usize>(arm: &armloop_urdf::UrdfArm, g: [f64; 3]) -> Result<(), String> {
+        use armloop_shared::Dynamics;
+        let chain = arm.chain::<N>(g).map_err(|e| e.to_string())?;
+        let m = chain.mass_matrix(&armloop_shared::SVector::zeros());
+        println!("M(q = 0), kg·m²:");
+        for r in 0..N {
+            let row: Vec<String> = (0..N).map(|c| format!("{:9.4}", m[(r, c)])).collect();
+            println!("  [{}]", row.join(" "));
+        }
+        Ok(())
+    }
+    match arm.dof() {
+        1 => show::<1>(arm, gravity),
+        2 => show::<2>(arm, gravity),
+        3 => show::<3>(arm, gravity),
+        4 => show::<4>(arm, gravity),
+        5 => show::<5>(arm, gravity),
+        6 => show::<6>(arm, gravity),
+        7 => show::<7>(arm, gravity),
+        8 => show::<8>(arm, gravity),
+        n => Err(format!("{n} joints: at most 8 are supported")),
+    }
 }
