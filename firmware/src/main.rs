@@ -14,7 +14,7 @@ use armloop_controller::{
     ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
     PaperLaw, Reference, Trajectory,
 };
-use armloop_shared::{rk4_step, JointState, Kinematics, Measurement, SVector, TwoLink};
+use armloop_shared::{rk4_step, Dynamics, JointState, Kinematics, Measurement, SVector, TwoLink};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
@@ -273,15 +273,15 @@ fn closed_loop(c: &Config) -> (f32, f32) {
     for k in 0..1000 {
         let t = k as f32 * dt;
         let qdd = arm.forward_dynamics(&s.q, &s.qd, &tau).unwrap_or_default();
-        let (j, jdqd) = arm.kinematics(&s.q, &s.qd);
+        let kin = arm.kinematics(&s.q, &s.qd);
         let m = Measurement {
             t,
             q: s.q,
             qd: s.qd,
             qdd,
-            x: arm.forward_kinematics(&s.q),
-            xd: j * s.qd,
-            xdd: j * qdd + jdqd,
+            x: kin.x,
+            xd: kin.jacobian * s.qd,
+            xdd: kin.jacobian * qdd + kin.jdot_qdot,
         };
         let r = traj.sample(t);
         e = (r.x - m.x).norm();
