@@ -9,7 +9,7 @@ use crate::scenario::{
     ArmKind, JacobianErrorSpec, LawKind, Scenario, ScenarioError, TrajectorySpec,
 };
 use armloop_controller::{Controller, GuardedInverse, JacobianModel, Posture, Trajectory};
-use armloop_shared::spatial::Vec3;
+use armloop_shared::spatial::{Placement, Vec3};
 use armloop_shared::task::rotation_log;
 use armloop_shared::{task_error, Chain, Kinematics, Real, SVector, SerialArm, TwoLink};
 use std::fmt::Debug;
@@ -71,19 +71,33 @@ pub trait Visit {
     ) -> Self::Out;
 }
 
-/// (N, D) shapes of URDF arms that the shell is built for. Another shape is one line in
-/// `dispatch` (and some compile time).
-pub const SHAPES: [(usize, usize); 9] = [
-    (2, 2),
-    (3, 2),
-    (3, 3),
-    (4, 3),
-    (5, 3),
-    (6, 3),
-    (6, 6),
-    (7, 3),
-    (7, 6),
-];
+/// Calls macro `$m` with the (N, D) shapes of URDF arms that the shell is built for: the one
+/// list behind [`SHAPES`] and [`dispatch`]. Another shape is one entry here (and some compile
+/// time).
+macro_rules! with_shapes {
+    ($m:ident) => {
+        $m!(
+            (2, 2),
+            (3, 2),
+            (3, 3),
+            (4, 3),
+            (5, 3),
+            (6, 3),
+            (6, 6),
+            (7, 3),
+            (7, 6)
+        )
+    };
+}
+
+macro_rules! shape_list {
+    ($(($n:literal, $d:literal)),*) => {
+        &[$(($n, $d)),*]
+    };
+}
+
+/// (N, D) shapes of URDF arms that the shell is built for.
+pub const SHAPES: &[(usize, usize)] = with_shapes!(shape_list);
 
 fn err(field: &str, message: impl Into<String>) -> ScenarioError {
     ScenarioError {
@@ -112,17 +126,7 @@ pub fn dispatch<V: Visit>(sc: &Scenario, v: V) -> Result<V::Out, ScenarioError> 
             }
         };
     }
-    shapes!(
-        (2, 2),
-        (3, 2),
-        (3, 3),
-        (4, 3),
-        (5, 3),
-        (6, 3),
-        (6, 6),
-        (7, 3),
-        (7, 6)
-    )
+    with_shapes!(shapes)
 }
 
 /// The arms of a scenario of the paper's 2-link arm.
@@ -181,22 +185,11 @@ fn chain_arms<const N: usize, const D: usize>(
             false,
         ) => {
             // The believed tool replaces the plant's tool on the same tip link.
-            let mut sel_tool = armloop_urdf::pose_placement([0.0; 3], [0.0; 3]);
-            if let Some(t) = tool {
-                sel_tool = armloop_urdf::pose_placement(t.xyz, t.rpy);
-            }
-            let plant_tool = sc
-                .arm
-                .tool
-                .map(|t| armloop_urdf::pose_placement(t.xyz, t.rpy))
-                .unwrap_or(armloop_urdf::pose_placement([0.0; 3], [0.0; 3]));
-            // tip = link ∘ tool: take the plant's tool off, put the believed one on.
-            let inv = armloop_shared::spatial::Placement {
-                rot: plant_tool.rot.transpose(),
-                pos: -(plant_tool.rot.transpose() * plant_tool.pos),
-            };
-            let link = arm.tip().compose(&inv);
-            let mut b = model.with_tip(link.compose(&sel_tool));
+            let believed_tool = tool.map_or(Placement::identity(), |t| {
+                armloop_urdf::pose_placement(t.xyz, t.rpy)
+            });
+            let link = urdf.tip_link_frame.placement();
+            let mut b = model.with_tip(link.compose(&believed_tool));
             if let Some(o) = joint_offset {
                 let off: [f64; N] = std::array::from_fn(|i| o[i]);
                 b = b.with_joint_offsets(&off);
@@ -223,16 +216,18 @@ fn seed<const N: usize>(sc: &Scenario) -> SVector<f64, N> {
 }
 
 /// Inverse kinematics by damped Newton steps from `q`, with the guarded inverse: the joint
-/// configuration whose task coordinates are `target`, or `None` if it does not converge.
+/// configuration whose task coordinates are within `tol` of `target`, or `None` if it does not
+/// converge in 500 steps.
 pub fn inverse_kinematics<K: Kinematics<f64, N, D>, const N: usize, const D: usize>(
     arm: &K,
     target: &SVector<f64, D>,
     mut q: SVector<f64, N>,
+    tol: f64,
 ) -> Option<SVector<f64, N>> {
     let inv = GuardedInverse::<f64>::default();
-    for _ in 0..200 {
+    for _ in 0..500 {
         let e = task_error(target, &arm.forward_kinematics(&q));
-        if e.amax() < 1e-10 {
+        if e.amax() < tol {
             return Some(q);
         }
         let (dq, _) = inv.solve(&arm.jacobian(&q), &e);
@@ -258,7 +253,7 @@ fn initial_joints_chain<const N: usize, const D: usize>(
     for i in 0..D {
         x0[i] += off[i];
     }
-    let q = inverse_kinematics(arm, &x0, seed::<N>(sc)).ok_or_else(|| {
+    let q = inverse_kinematics(arm, &x0, seed::<N>(sc), 1e-10).ok_or_else(|| {
         err(
             "start",
             format!(
@@ -309,7 +304,8 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
             for s in 0..=samples {
                 let t = sc.duration * s as f64 / samples as f64;
                 let x = traj.sample(t).x;
-                let Some(next) = inverse_kinematics(&arms.plant, &x, q) else {
+                // 0.1 mm is enough to judge reach; near a singularity the damped steps are slow.
+                let Some(next) = inverse_kinematics(&arms.plant, &x, q, 1e-4) else {
                     return Err(err(
                         "trajectory",
                         format!(

@@ -177,14 +177,11 @@ fn both_processes_log_every_tick_without_allocating() {
     assert!(r["miss_ratio_to_floor"].is_number());
 }
 
-#[test]
-fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    // A whole period of deadline and a polling controller: misses are rare, but allowed.
-    let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
-    let run_out = dir.path().join("run");
-    let sim_out = dir.path().join("sim");
+/// `sc` run over iceoryx2 and offline: the two `log.csv` agree to the bit until the first
+/// missed tick (a miss holds the previous torque, so the logs part exactly there).
+fn run_matches_sim(dir: &Path, sc: &Path) {
+    let run_out = dir.join("run");
+    let sim_out = dir.join("sim");
     let o = output(&[
         "run",
         sc.to_str().unwrap(),
@@ -218,13 +215,95 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
     println!("misses at {misses:?}; first difference at {first_diff:?}");
     match (first_diff, misses.first()) {
         (None, _) => {}
-        // A missed tick holds the previous torque, so the logs part exactly there.
         (Some(d), Some(&m)) => assert_eq!(d as u64, m, "logs part at tick {d}, first miss at {m}"),
         (Some(d), None) => panic!(
             "no miss, yet the logs differ at tick {d}:\n{}\n{}",
             run[d], sim[d]
         ),
     }
+}
+
+/// A shipped scenario with its duration shortened and its URDF path made absolute, written
+/// into `dir`.
+fn shipped(dir: &Path, name: &str, duration: f64, extra: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios").join(name)).unwrap();
+    let text = text
+        .replace(
+            "path = \"../robots/",
+            &format!("path = \"{}/robots/", root.display()),
+        )
+        .replacen("duration = ", &format!("duration = {duration}\n# was "), 1);
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
+    p
+}
+
+#[test]
+fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    // A whole period of deadline and a polling controller: misses are rare, but allowed.
+    let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
+    run_matches_sim(dir.path(), &sc);
+}
+
+#[test]
+fn the_panda_over_ipc_matches_the_offline_sim_to_the_bit() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(
+        dir.path(),
+        "panda-circle.toml",
+        1.0,
+        "[realtime]\ndeadline = 1.0\n",
+    );
+    run_matches_sim(dir.path(), &sc);
+    let header = std::fs::read_to_string(dir.path().join("run/log.csv")).unwrap();
+    let head = header.lines().next().unwrap();
+    assert!(
+        head.contains("q7") && head.contains("x6") && head.contains("tau7"),
+        "{head}"
+    );
+}
+
+#[test]
+fn a_controller_for_another_arm_refuses_the_plant() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let panda = shipped(dir.path(), "panda-circle.toml", 0.3, "");
+    let ur5 = shipped(dir.path(), "ur5-position.toml", 0.3, "");
+    let svc = service();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    let plant = spawn(&[
+        "plant",
+        panda.to_str().unwrap(),
+        "--service",
+        &svc,
+        "--out",
+        o,
+    ]);
+    let controller = spawn(&[
+        "controller",
+        ur5.to_str().unwrap(),
+        "--service",
+        &svc,
+        "--out",
+        o,
+    ]);
+    let c = wait_with_timeout(controller, Duration::from_secs(60));
+    let p = wait_with_timeout(plant, Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&c.stderr);
+    assert!(!c.status.success(), "the controller must refuse: {err}");
+    assert!(
+        err.contains("another arm") && err.contains("N = 7, D = 6"),
+        "{err}"
+    );
+    // The plant got no command it could use: every tick is a miss, none is applied.
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let t = json(&out.join("timing.json"));
+    assert_eq!(t["counts"]["on_time"], 0, "{t}");
 }
 
 #[test]

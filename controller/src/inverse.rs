@@ -13,10 +13,13 @@ use armloop_shared::{Real, SMatrix, SVector};
 /// from zero at the switch (no jump in the command) to `damping` · s at h = 0, where the result
 /// stays finite.
 ///
-/// A wide Ĵ (N joints > D task dimensions, a redundant arm) is judged by the Hadamard ratio of
-/// its rows, h = √det(ĴĴᵀ) / ∏ ‖rowᵢ‖, which is also unchanged when a row is scaled, so the
-/// metres of a position row and the radians of an orientation row do not weigh against each
-/// other. Its solve is the minimum-norm Ĵ⁺ r = Ĵᵀ (ĴĴᵀ + μ² I)⁻¹ r, μ = 0 when regular, with μ
+/// A wide Ĵ (N joints > D task dimensions, a redundant arm) is judged by
+/// h = √det(G) / ∏_b (tr G_b / n_b)^(n_b / 2), G = ĴĴᵀ, over the task's unit blocks b (all D
+/// rows; for a pose the 3 position rows and the 3 orientation rows): the ratio of the
+/// geometric to the arithmetic mean of the eigenvalues of the block-normalised G, in [0, 1].
+/// It is unchanged when Ĵ is scaled, or when the position rows or the orientation rows are
+/// scaled together (metres against radians), and it falls to 0 when any task direction is
+/// lost, a row shrinking to zero included (an arm at full stretch). Its solve is the minimum-norm Ĵ⁺ r = Ĵᵀ (ĴĴᵀ + μ² I)⁻¹ r, μ = 0 when regular, with μ
 /// scheduled as above (s the RMS row norm), and [`solve_with_null`](Self::solve_with_null)
 /// also projects a joint-space vector on the null space of Ĵ with the same factorisation.
 ///
@@ -65,8 +68,8 @@ impl<T: Real> GuardedInverse<T> {
         Ok(())
     }
 
-    /// The Hadamard ratio of Ĵ: |det Ĵ| / ∏ ‖ĵᵢ‖ over the columns when Ĵ is square,
-    /// √det(ĴĴᵀ) / ∏ ‖rowᵢ‖ over the rows when it is wide (N > D). 0 for a zero column or row.
+    /// The singularity ratio of Ĵ: the Hadamard ratio |det Ĵ| / ∏ ‖ĵᵢ‖ over the columns when Ĵ
+    /// is square, the block-normalised ratio of the type docs when it is wide (N > D).
     pub fn ratio<const N: usize, const D: usize>(j: &SMatrix<T, D, N>) -> T {
         if N == D {
             let sq = square(j);
@@ -75,12 +78,9 @@ impl<T: Real> GuardedInverse<T> {
         } else {
             let g = j * j.transpose();
             let (_, det) = eliminate(&g, &SVector::zeros());
-            let mut prod = T::one();
-            for i in 0..D {
-                prod *= g[(i, i)];
-            }
-            if prod > T::zero() && det > T::zero() {
-                (det / prod).sqrt()
+            let scale = block_scale(&g);
+            if scale > T::zero() && det > T::zero() {
+                (det / scale).sqrt()
             } else {
                 T::zero()
             }
@@ -135,13 +135,11 @@ impl<T: Real> GuardedInverse<T> {
             let (y, damped) = self.solve_square(&square(j), &SVector::from_fn(|i, _| r[i]));
             return (y, SVector::zeros(), damped);
         }
-        // Wide: G = ĴĴᵀ (D × D). h² = det G / ∏ Gᵢᵢ, compared squared (no sqrt when regular).
+        // Wide: G = ĴĴᵀ (D × D). h² = det G / (block scale), compared squared (no sqrt when
+        // regular).
         let jt = j.transpose();
         let g = j * jt;
-        let mut diag = T::one();
-        for i in 0..D {
-            diag *= g[(i, i)];
-        }
+        let diag = block_scale(&g);
         let chol = g.cholesky();
         let det = chol.as_ref().map_or(T::zero(), |c| {
             let l = c.l_dirty();
@@ -211,6 +209,31 @@ impl<T: Real> GuardedInverse<T> {
             None => (SVector::zeros(), true),
         }
     }
+}
+
+/// ∏ over the task's unit blocks b of (tr G_b / n_b)^n_b: one block of D rows, or for a pose
+/// (D = 6) the position rows and the orientation rows. √det G divided by its square root is
+/// the wide Hadamard-type ratio, in [0, 1] by the AM–GM inequality on the block-normalised G.
+#[inline]
+fn block_scale<T: Real, const D: usize>(g: &SMatrix<T, D, D>) -> T {
+    let mut scale = T::one();
+    let mut block = |from: usize, to: usize| {
+        let mut tr = T::zero();
+        for i in from..to {
+            tr += g[(i, i)];
+        }
+        let mean = tr / T::lit((to - from) as f64);
+        for _ in from..to {
+            scale *= mean;
+        }
+    };
+    if D == 6 {
+        block(0, 3);
+        block(3, 6);
+    } else {
+        block(0, D);
+    }
+    scale
 }
 
 /// The square matrix of a D × N matrix with D = N (a copy; the compiler removes it).

@@ -76,6 +76,8 @@ pub struct UrdfArm {
     pub joints: Vec<ArmJoint>,
     /// The task frame in the last joint's frame (tip link, then the tool).
     pub tip: FrameSpec<f64>,
+    /// The tip link's frame in the last joint's frame, before the tool.
+    pub tip_link_frame: FrameSpec<f64>,
     /// Joints held fixed, with their positions.
     pub locked: Vec<(String, f64)>,
 }
@@ -382,6 +384,7 @@ pub fn parse(file: &str, text: &str, sel: &Selection) -> Result<UrdfArm, UrdfErr
         tip_link: sel.tip.clone(),
         joints,
         tip: FrameSpec::from_placement(&tip),
+        tip_link_frame: FrameSpec::from_placement(&acc),
         locked,
     })
 }

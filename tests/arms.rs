@@ -1,0 +1,142 @@
+//! The laws on URDF arms: the unknown tool under `naive`, `paper` and `exact`, and the discrete
+//! stability analysis in its matrix form, checked on the Panda.
+use armloop::arms::{self, ArmModel, Arms, Visit};
+use armloop::report::Log;
+use armloop::scenario::{JacobianErrorSpec, LawKind};
+use armloop::sim::simulate;
+use armloop::Scenario;
+use armloop_controller::GuardedInverse;
+use armloop_plant::Status;
+use armloop_shared::SMatrix;
+use std::path::Path;
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(name),
+    )
+    .unwrap()
+}
+
+/// RMS of the position error (m) and of the orientation error angle (rad) for t ≥ t0.
+fn tail_rms(log: &Log, t0: f64) -> (f64, f64) {
+    let tail: Vec<_> = log.rows.iter().filter(|r| r.t >= t0).collect();
+    let rms = |f: &dyn Fn(&armloop::report::Row) -> f64| {
+        (tail.iter().map(|r| f(r).powi(2)).sum::<f64>() / tail.len() as f64).sqrt()
+    };
+    (
+        rms(&|r| r.position_error()),
+        rms(&|r| r.orientation_error()),
+    )
+}
+
+#[test]
+fn an_unknown_tool_leaves_naive_with_an_error_that_paper_removes() {
+    let mut rms = Vec::new();
+    for law in [LawKind::Naive, LawKind::Paper, LawKind::Exact] {
+        let mut sc = load("panda-tool.toml");
+        sc.controller.law = law;
+        let log = simulate(&sc).unwrap();
+        assert_eq!(log.status, Status::Ok, "{law:?}");
+        let (p, o) = tail_rms(&log, 2.0);
+        println!(
+            "panda-tool {law:?}: position RMS {p:.3e} m, orientation RMS {o:.3e} rad (t >= 2 s)"
+        );
+        rms.push(p);
+    }
+    let (naive, paper, exact) = (rms[0], rms[1], rms[2]);
+    assert!(naive > 10.0 * paper, "naive {naive:e} vs paper {paper:e}");
+    assert!(
+        paper < 10.0 * exact.max(1e-6),
+        "paper {paper:e} vs exact {exact:e}"
+    );
+}
+
+/// The spectral radius of the acceleration loop's matrix I − λ J Ĵ⁺ (D × D) at the scenario's
+/// start, by the growth of repeated powers.
+fn loop_radius(sc: &Scenario) -> f64 {
+    struct Radius;
+    impl Visit for Radius {
+        type Out = f64;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> f64 {
+            let ctl = arms::controller::<f64, A, N, D>(sc, &arms);
+            let q = arms.q0;
+            let z = armloop_shared::SVector::<f64, N>::zeros();
+            let terms = armloop_shared::SerialArm::<f64, N, D>::terms(&ctl.model, &q, &z);
+            let (j_hat, _) = ctl.jacobian.estimate(&terms, &q, &z);
+            let j: SMatrix<f64, D, N> = arms.plant.jacobian(&q);
+            let inv = GuardedInverse::<f64>::default();
+            let mut jp = SMatrix::<f64, N, D>::zeros();
+            for c in 0..D {
+                let e = armloop_shared::SVector::<f64, D>::from_fn(
+                    |r, _| if r == c { 1.0 } else { 0.0 },
+                );
+                jp.set_column(c, &inv.solve(&j_hat, &e).0);
+            }
+            let lambda = sc.relaxation();
+            let a = SMatrix::<f64, D, D>::identity() - (j * jp) * lambda;
+            // Start from a unit-norm matrix, so the first step's growth is A's alone.
+            let mut p = SMatrix::<f64, D, D>::identity() / (D as f64).sqrt();
+            let mut log_norm = 0.0;
+            let k = 400;
+            for _ in 0..k {
+                p = a * p;
+                let n = p.norm();
+                log_norm += n.ln();
+                p /= n;
+            }
+            (log_norm / k as f64).exp()
+        }
+    }
+    arms::dispatch(sc, Radius).unwrap()
+}
+
+#[test]
+fn the_matrix_stability_test_predicts_the_panda() {
+    // Scalar k = 0.6: J Ĵ⁺ = I / (1 − k), so ρ(I − λ J Ĵ⁺) = |1 − λ / 0.4|.
+    let scalar = |literal: bool| {
+        let mut sc = load("panda-circle.toml");
+        sc.duration = 2.0;
+        sc.jacobian_error = JacobianErrorSpec::Scalar { k: 0.6 };
+        sc.controller.literal = literal;
+        sc
+    };
+    let mut tool = load("panda-tool.toml");
+    tool.duration = 2.0;
+    let cases = [
+        (
+            "pose, scalar k = 0.6, literal λ = 1",
+            scalar(true),
+            Some(1.5),
+        ),
+        ("pose, scalar k = 0.6, λ = 0.1", scalar(false), Some(0.75)),
+        ("position, unknown 10 cm tool, λ = 1", tool, None),
+    ];
+    for (name, sc, expected) in cases {
+        let rho = loop_radius(&sc);
+        let log = simulate(&sc).unwrap();
+        let (p, _) = tail_rms(&log, 1.0);
+        println!(
+            "{name}: spectral radius {rho:.4}, status {}, position RMS (t >= 1 s) {p:.2e} m",
+            match log.status {
+                Status::Ok => "ok".to_string(),
+                Status::Diverged(d) => d.to_string(),
+            }
+        );
+        if let Some(e) = expected {
+            assert!((rho - e).abs() < 1e-9, "{name}: ρ = {rho}");
+        }
+        let stable = rho < 1.0;
+        let ok = log.status == Status::Ok && p < 1e-2;
+        assert_eq!(
+            stable, ok,
+            "{name}: ρ = {rho}, but the run is {:?} with RMS {p:e}",
+            log.status
+        );
+    }
+}
