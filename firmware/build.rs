@@ -7,4 +7,6 @@ fn main() {
     println!("cargo:rustc-link-search={}", out.display());
     println!("cargo:rerun-if-changed=memory.x");
     println!("cargo:rerun-if-changed=golden/vectors.rs");
+    println!("cargo:rerun-if-changed=golden/panda_chain.rs");
+    println!("cargo:rerun-if-changed=golden/ur5_chain.rs");
 }

@@ -72,9 +72,13 @@ print("step code size %s: f32 %d B, f64 %d B (armloop functions only; libm and s
 ' "$t"
 done
 
-say "golden vectors from the host"
+say "golden vectors and the Panda's chain from the host"
 mkdir -p firmware/golden
-(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs)
+(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs
+ cargo run --quiet --release -- model robots/panda/panda.urdf --base panda_link0 \
+   --tip panda_hand --rust > firmware/golden/panda_chain.rs
+ cargo run --quiet --release -- model robots/ur5/ur5_robot.urdf --base base_link \
+   --tip ee_link --rust > firmware/golden/ur5_chain.rs)
 
 say "QEMU image for mps2-an386"
 (cd firmware && "${build[@]}")

@@ -441,7 +441,9 @@ fn main() -> ExitCode {
         Command::Golden { out } => match out
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)
-            .and_then(|()| std::fs::write(&out, armloop::golden::generate()))
+            .map_err(|e| e.to_string())
+            .and_then(|()| armloop::golden::generate())
+            .and_then(|text| std::fs::write(&out, text).map_err(|e| e.to_string()))
         {
             Ok(()) => {
                 println!("wrote {}", out.display());

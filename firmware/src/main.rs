@@ -1,7 +1,9 @@
 //! armloop-controller on an emulated Cortex-M4F (QEMU mps2-an386, semihosting).
 //!
-//! 1. Replays the golden vectors recorded on the host (`armloop golden`) through each law and
-//!    compares every torque with the host's f32 output.
+//! 1. Replays the golden vectors recorded on the host (`armloop golden`) through each law of
+//!    the paper's 2-link arm, and through the Panda's 6-D pose controller (its chain from the
+//!    generated `const`s of `armloop model --rust`), and compares every torque with the
+//!    host's f32 output.
 //! 2. Runs a short closed loop on the target: the arm model stepped in f32 by RK4.
 //! 3. Counts instructions per controller step with SysTick under `-icount shift=0`.
 //! 4. Measures the worst stack use of a step by painting the stack.
@@ -12,9 +14,11 @@
 
 use armloop_controller::{
     ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
-    PaperLaw, Reference, Trajectory,
+    PaperLaw, Posture, Reference, Trajectory,
 };
-use armloop_shared::{rk4_step, Dynamics, JointState, Kinematics, Measurement, SVector, TwoLink};
+use armloop_shared::{
+    rk4_step, Chain, Dynamics, JointState, Kinematics, Measurement, SVector, SerialArm, TwoLink,
+};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
@@ -37,7 +41,41 @@ struct Config {
     damping: [u32; 1],
 }
 
+/// A URDF arm's tick: t, q, q̇, q̈ (N each), X, Ẋ, Ẍ (D each) in `m` (M = 1 + 3N + 3D);
+/// the reference Xd, Ẋd, Ẍd in `r` (R = 3D); τ.
+struct ChainTick<const M: usize, const R: usize, const N: usize> {
+    m: [u32; M],
+    r: [u32; R],
+    tau: [u32; N],
+    flags: u16,
+}
+
+/// A URDF arm's controller configuration (paper law, scalar k), with its null-space posture.
+struct ChainConfig<const D: usize, const N: usize> {
+    k: [u32; 1],
+    kp: [u32; D],
+    kv: [u32; D],
+    lambda: [u32; 1],
+    ratio_min: [u32; 1],
+    damping: [u32; 1],
+    q0: [u32; N],
+    pkp: [u32; N],
+    pkv: [u32; N],
+}
+
 include!("../golden/vectors.rs");
+
+/// The Panda's chain, as `armloop model robots/panda/panda.urdf --rust` writes it.
+#[allow(dead_code)]
+mod panda_chain {
+    include!("../golden/panda_chain.rs");
+}
+
+/// The UR5's chain, as `armloop model robots/ur5/ur5_robot.urdf --rust` writes it.
+#[allow(dead_code)]
+mod ur5_chain {
+    include!("../golden/ur5_chain.rs");
+}
 
 /// Largest allowed difference between target and host torques, in units in the last place.
 /// The same f32 operations run on both (libm is pure Rust, and Rust never contracts a·b + c
@@ -122,16 +160,108 @@ fn ulp_diff(a: f32, b: f32) -> u32 {
     key(a).wrapping_sub(key(b)).unsigned_abs()
 }
 
-/// Replays one law's vectors; returns the worst ULP difference.
-fn replay(name: &str, c: &Config, kind: Kind, ticks: &[Tick]) -> u32 {
-    let ctl = controller(c, kind);
+fn vn<const L: usize>(b: &[u32]) -> SVector<f32, L> {
+    SVector::<f32, L>::from_fn(|i, _| f(b[i]))
+}
+
+/// A URDF arm's chain: built in f64 from the generated consts and cast to f32, as the host
+/// does, so the two agree to the bit.
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn chain<const N: usize>(
+    joints: &[armloop_shared::JointSpec<f64>; N],
+    tip: &armloop_shared::FrameSpec<f64>,
+    gravity: [f64; 3],
+) -> Chain<f32, N> {
+    match Chain::<f64, N>::new(joints, tip, gravity) {
+        Ok(ch) => ch.cast::<f32>(),
+        Err(_) => {
+            hprintln!("a generated chain does not validate");
+            debug::exit(debug::EXIT_FAILURE);
+            loop {}
+        }
+    }
+}
+
+/// The paper law with a scalar Ĵ error and a posture on a URDF arm.
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn chain_controller<const N: usize, const D: usize>(
+    arm: Chain<f32, N>,
+    c: &ChainConfig<D, N>,
+) -> Controller<f32, Chain<f32, N>, N, D> {
+    let mut ctl = Controller::new(
+        arm,
+        JacobianModel::Scalar { k: f(c.k[0]) },
+        Law::Paper(PaperLaw {
+            relaxation: f(c.lambda[0]),
+        }),
+        Gains {
+            kp: vn(&c.kp),
+            kv: vn(&c.kv),
+        },
+    );
+    ctl.inverse = GuardedInverse {
+        ratio_min: f(c.ratio_min[0]),
+        damping: f(c.damping[0]),
+    };
+    ctl.posture = Some(Posture {
+        q0: vn(&c.q0),
+        kp: vn(&c.pkp),
+        kv: vn(&c.pkv),
+    });
+    ctl
+}
+
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn chain_inputs<const M: usize, const R: usize, const N: usize, const D: usize>(
+    t: &ChainTick<M, R, N>,
+) -> (Measurement<f32, N, D>, Reference<f32, D>) {
+    let m = &t.m;
+    let (q, x) = (1, 1 + 3 * N);
+    (
+        Measurement {
+            t: f(m[0]),
+            q: vn(&m[q..q + N]),
+            qd: vn(&m[q + N..q + 2 * N]),
+            qdd: vn(&m[q + 2 * N..q + 3 * N]),
+            x: vn(&m[x..x + D]),
+            xd: vn(&m[x + D..x + 2 * D]),
+            xdd: vn(&m[x + 2 * D..x + 3 * D]),
+        },
+        Reference {
+            x: vn(&t.r[0..D]),
+            xd: vn(&t.r[D..2 * D]),
+            xdd: vn(&t.r[2 * D..3 * D]),
+        },
+    )
+}
+
+/// Replays one controller's vectors; returns the worst ULP difference. `tick` gives a
+/// recorded tick's measurement, reference, torque bits and flags.
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn replay<A, T, const N: usize, const D: usize>(
+    name: &str,
+    ctl: &Controller<f32, A, N, D>,
+    ticks: &[T],
+    tick: impl Fn(&T) -> (Measurement<f32, N, D>, Reference<f32, D>, [u32; N], u16),
+) -> u32
+where
+    A: SerialArm<f32, N, D>,
+{
     let mut state = ControllerState::new();
     let mut worst = 0;
     for (i, t) in ticks.iter().enumerate() {
-        let (m, r) = inputs(t);
+        let (m, r, tau, flags) = tick(t);
         let cmd = ctl.step(&mut state, &m, &r);
-        for j in 0..2 {
-            let d = ulp_diff(cmd.tau[j], f(t.tau[j]));
+        for j in 0..N {
+            let d = ulp_diff(cmd.tau[j], f(tau[j]));
             if d > worst {
                 worst = d;
             }
@@ -142,18 +272,18 @@ fn replay(name: &str, c: &Config, kind: Kind, ticks: &[Tick]) -> u32 {
                     i,
                     j,
                     cmd.tau[j],
-                    f(t.tau[j]),
+                    f(tau[j]),
                     d
                 );
             }
         }
-        if cmd.flags.bits() != t.flags {
+        if cmd.flags.bits() != flags {
             hprintln!(
                 "MISMATCH {} tick {}: flags {} vs host {}",
                 name,
                 i,
                 cmd.flags.bits(),
-                t.flags
+                flags
             );
             worst = u32::MAX;
         }
@@ -165,6 +295,18 @@ fn replay(name: &str, c: &Config, kind: Kind, ticks: &[Tick]) -> u32 {
         worst
     );
     worst
+}
+
+fn two_link_tick(t: &Tick) -> (Measurement<f32, 2, 2>, Reference<f32, 2>, [u32; 2], u16) {
+    let (m, r) = inputs(t);
+    (m, r, t.tau, t.flags)
+}
+
+fn chain_tick<const M: usize, const R: usize, const N: usize, const D: usize>(
+    t: &ChainTick<M, R, N>,
+) -> (Measurement<f32, N, D>, Reference<f32, D>, [u32; N], u16) {
+    let (m, r) = chain_inputs(t);
+    (m, r, t.tau, t.flags)
 }
 
 /// SysTick ticks elapsed between two readings of the 24-bit down-counter.
@@ -191,12 +333,20 @@ fn calibrate() -> u32 {
     1_003_000 / ticks
 }
 
-/// Instructions per controller step, averaged over every golden tick repeated `reps` times.
-fn instructions_per_step(c: &Config, kind: Kind, ticks: &[Tick], per_tick: u32) -> u32 {
-    let ctl = controller(c, kind);
+/// Instructions per controller step, averaged over 50 golden ticks repeated 20 times, less
+/// the loop's own cost.
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn instructions_per_step<A, const N: usize, const D: usize>(
+    ctl: &Controller<f32, A, N, D>,
+    prepared: &[(Measurement<f32, N, D>, Reference<f32, D>); 50],
+    per_tick: u32,
+) -> u32
+where
+    A: SerialArm<f32, N, D>,
+{
     let mut state = ControllerState::new();
-    let prepared: [(Measurement<f32, 2, 2>, Reference<f32, 2>); 50] =
-        core::array::from_fn(|i| inputs(&ticks[i]));
     let reps = 20u32;
     let start = SYST::get_current();
     for _ in 0..reps {
@@ -217,6 +367,36 @@ fn instructions_per_step(c: &Config, kind: Kind, ticks: &[Tick], per_tick: u32) 
     }
     let empty = elapsed(start, SYST::get_current());
     (with_step.saturating_sub(empty)) * per_tick / (reps * prepared.len() as u32)
+}
+
+/// Instructions and stack of one controller's step, printed.
+// Out of line: inlined into `main`, the image's literal pools fall out of the
+// pc-relative range of the M4's loads ("out of range pc-relative fixup value").
+#[inline(never)]
+fn measure_step<A, const N: usize, const D: usize>(
+    name: &str,
+    ctl: &Controller<f32, A, N, D>,
+    prepared: &[(Measurement<f32, N, D>, Reference<f32, D>); 50],
+    per_tick: u32,
+) where
+    A: SerialArm<f32, N, D>,
+{
+    let n = instructions_per_step(ctl, prepared, per_tick);
+    let (m, r) = &prepared[10];
+    let stack = stack_use(|| {
+        let mut st = ControllerState::new();
+        core::hint::black_box(ctl.step(
+            &mut st,
+            core::hint::black_box(m),
+            core::hint::black_box(r),
+        ));
+    });
+    hprintln!(
+        "instructions per step {}: {} (stack {} bytes)",
+        name,
+        n,
+        stack
+    );
 }
 
 const PAINT: u32 = 0xdead_beef;
@@ -308,9 +488,23 @@ fn main() -> ! {
     p.SYST.enable_counter();
 
     let mut worst = 0;
-    worst = worst.max(replay("paper", &PAPER_CONFIG, Kind::Paper, &PAPER));
-    worst = worst.max(replay("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE));
-    worst = worst.max(replay("exact", &EXACT_CONFIG, Kind::Exact, &EXACT));
+    for (name, c, kind, ticks) in [
+        ("paper", &PAPER_CONFIG, Kind::Paper, &PAPER),
+        ("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE),
+        ("exact", &EXACT_CONFIG, Kind::Exact, &EXACT),
+    ] {
+        worst = worst.max(replay(name, &controller(c, kind), ticks, two_link_tick));
+    }
+    let panda = chain_controller(
+        chain(&panda_chain::JOINTS, &panda_chain::TIP, panda_chain::GRAVITY),
+        &PANDA_CONFIG,
+    );
+    worst = worst.max(replay("panda pose (paper)", &panda, &PANDA, chain_tick));
+    let ur5 = chain_controller(
+        chain(&ur5_chain::JOINTS, &ur5_chain::TIP, ur5_chain::GRAVITY),
+        &UR5_CONFIG,
+    );
+    worst = worst.max(replay("ur5 position (paper)", &ur5, &UR5, chain_tick));
 
     let (e0, e1) = closed_loop(&PAPER_CONFIG);
     hprintln!(
@@ -326,24 +520,13 @@ fn main() -> ! {
         ("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE),
         ("exact", &EXACT_CONFIG, Kind::Exact, &EXACT),
     ] {
-        let n = instructions_per_step(c, kind, ticks, per_tick);
-        let ctl = controller(c, kind);
-        let (m, r) = inputs(&ticks[10]);
-        let stack = stack_use(|| {
-            let mut st = ControllerState::new();
-            core::hint::black_box(ctl.step(
-                &mut st,
-                core::hint::black_box(&m),
-                core::hint::black_box(&r),
-            ));
-        });
-        hprintln!(
-            "instructions per step {}: {} (stack {} bytes)",
-            name,
-            n,
-            stack
-        );
+        let prepared = core::array::from_fn(|i| inputs(&ticks[i]));
+        measure_step(name, &controller(c, kind), &prepared, per_tick);
     }
+    let prepared = core::array::from_fn(|i| chain_inputs(&PANDA[i]));
+    measure_step("panda pose (paper)", &panda, &prepared, per_tick);
+    let prepared = core::array::from_fn(|i| chain_inputs(&UR5[i]));
+    measure_step("ur5 position (paper)", &ur5, &prepared, per_tick);
 
     let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite();
     hprintln!("{}", if ok { "FIRMWARE OK" } else { "FIRMWARE FAILED" });
