@@ -30,11 +30,25 @@ pub fn skew<T: Real>(a: &Vec3<T>) -> Mat3<T> {
     Mat3::new(z, -a[2], a[1], a[2], z, -a[0], -a[1], a[0], z)
 }
 
-/// The rotation by `angle` about the unit `axis` (Rodrigues), from (sin, cos) of the angle.
+/// The rotation by `angle` about the unit `axis` (Rodrigues), from (sin, cos) of the angle:
+/// R = c I + s [a]× + (1 − c) a aᵀ, written out.
 #[inline]
 pub fn axis_rotation<T: Real>(axis: &Vec3<T>, sin: T, cos: T) -> Mat3<T> {
-    let k = skew(axis);
-    Mat3::identity() + k * sin + k * k * (T::one() - cos)
+    let (x, y, z) = (axis[0], axis[1], axis[2]);
+    let v = T::one() - cos;
+    let (xv, yv, zv) = (x * v, y * v, z * v);
+    let (xs, ys, zs) = (x * sin, y * sin, z * sin);
+    Mat3::new(
+        x * xv + cos,
+        x * yv - zs,
+        x * zv + ys,
+        y * xv + zs,
+        y * yv + cos,
+        y * zv - xs,
+        z * xv - ys,
+        z * yv + xs,
+        z * zv + cos,
+    )
 }
 
 /// A placement (R, p) of a frame in its parent: x_parent = R x + p.
@@ -129,15 +143,26 @@ impl<T: Real> Placement<T> {
         }
     }
 
-    /// An inertia about the child frame's origin, about the parent's.
+    /// An inertia about the child frame's origin, about the parent's:
+    /// I_o' = R I_o Rᵀ − [a]×[p]× − [p]×[a]× − m [p]×², a = R h, with
+    /// [a]×[p]× = p aᵀ − (a·p) I written as outer products.
     #[inline]
     pub fn act_inertia(&self, i: &Inertia<T>) -> Inertia<T> {
-        let rh = self.rot * i.h;
-        let (sp, srh) = (skew(&self.pos), skew(&rh));
+        let a = self.rot * i.h;
+        let p = &self.pos;
+        let m = i.mass;
+        let diag = (a.dot(p) * T::lit(2.0)) + p.norm_squared() * m;
+        let mut rot = self.rot * i.rot * self.rot.transpose();
+        for r in 0..3 {
+            for c in 0..3 {
+                rot[(r, c)] -= p[r] * a[c] + a[r] * p[c] + m * p[r] * p[c];
+            }
+            rot[(r, r)] += diag;
+        }
         Inertia {
-            mass: i.mass,
-            h: rh + self.pos * i.mass,
-            rot: self.rot * i.rot * self.rot.transpose() - srh * sp - sp * srh - sp * sp * i.mass,
+            mass: m,
+            h: a + p * m,
+            rot,
         }
     }
 

@@ -1,5 +1,5 @@
 //! Forward kinematics: the placement of every joint frame and of the tip in the base.
-use super::{joint_motion, Chain};
+use super::{joint_motion, Chain, JointKind};
 use crate::spatial::Placement;
 use crate::Real;
 use nalgebra::SVector;
@@ -10,11 +10,26 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub fn local_placements(&self, q: &SVector<T, N>) -> [Placement<T>; N] {
         let mut out = [Placement::identity(); N];
         for (i, l) in self.links().iter().enumerate() {
+            let o = &l.origin.rot;
+            if l.kind == JointKind::Revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+                // About ±z (every Panda joint, half the UR5's): origin · Rz(±q) is a rotation
+                // of the origin's first two columns.
+                let (s, c) = (q[i] * l.axis[2]).sincos();
+                let (c0, c1) = (o.column(0).into_owned(), o.column(1).into_owned());
+                let mut rot = *o;
+                rot.set_column(0, &(c0 * c + c1 * s));
+                rot.set_column(1, &(c1 * c - c0 * s));
+                out[i] = Placement {
+                    rot,
+                    pos: l.origin.pos,
+                };
+                continue;
+            }
             let j = joint_motion(l, q[i]);
             // origin ∘ joint, written out to skip the identity half of each case.
             out[i] = Placement {
-                rot: l.origin.rot * j.rot,
-                pos: l.origin.rot * j.pos + l.origin.pos,
+                rot: o * j.rot,
+                pos: o * j.pos + l.origin.pos,
             };
         }
         out
