@@ -33,24 +33,27 @@ fn tail_rms(log: &Log, t0: f64) -> (f64, f64) {
 
 #[test]
 fn an_unknown_tool_leaves_naive_with_an_error_that_paper_removes() {
-    let mut rms = Vec::new();
-    for law in [LawKind::Naive, LawKind::Paper, LawKind::Exact] {
-        let mut sc = load("panda-tool.toml");
-        sc.controller.law = law;
-        let log = simulate(&sc).unwrap();
-        assert_eq!(log.status, Status::Ok, "{law:?}");
-        let (p, o) = tail_rms(&log, 2.0);
-        println!(
-            "panda-tool {law:?}: position RMS {p:.3e} m, orientation RMS {o:.3e} rad (t >= 2 s)"
+    for file in ["panda-tool.toml", "ur5-tool.toml"] {
+        let mut rms = Vec::new();
+        for law in [LawKind::Naive, LawKind::Paper, LawKind::Exact] {
+            let mut sc = load(file);
+            sc.controller.law = law;
+            let log = simulate(&sc).unwrap();
+            assert_eq!(log.status, Status::Ok, "{file} {law:?}");
+            let (p, _) = tail_rms(&log, 2.0);
+            println!("{file} {law:?}: position RMS {p:.3e} m (t >= 2 s)");
+            rms.push(p);
+        }
+        let (naive, paper, exact) = (rms[0], rms[1], rms[2]);
+        assert!(
+            naive > 10.0 * paper,
+            "{file}: naive {naive:e} vs paper {paper:e}"
         );
-        rms.push(p);
+        assert!(
+            paper < 10.0 * exact.max(1e-6),
+            "{file}: paper {paper:e} vs exact {exact:e}"
+        );
     }
-    let (naive, paper, exact) = (rms[0], rms[1], rms[2]);
-    assert!(naive > 10.0 * paper, "naive {naive:e} vs paper {paper:e}");
-    assert!(
-        paper < 10.0 * exact.max(1e-6),
-        "paper {paper:e} vs exact {exact:e}"
-    );
 }
 
 /// The spectral radius of the acceleration loop's matrix I − λ J Ĵ⁺ (D × D) at the scenario's
