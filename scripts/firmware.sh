@@ -52,6 +52,14 @@ for t in "${TARGETS[@]}"; do
   "${build[@]}" -p armloop-controller --target "$t" --target-dir target/firmware
 done
 
+say "golden vectors and the Panda's chain from the host"
+mkdir -p firmware/golden
+(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs
+ cargo run --quiet --release -- model robots/panda/panda.urdf --base panda_link0 \
+   --tip panda_hand --rust > firmware/golden/panda_chain.rs
+ cargo run --quiet --release -- model robots/ur5/ur5_robot.urdf --base base_link \
+   --tip ee_link --rust > firmware/golden/ur5_chain.rs)
+
 say "code size of the controller step per target (firmware/size-probe)"
 for t in "${TARGETS[@]}"; do
   (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet)
@@ -68,17 +76,11 @@ for line in sys.stdin:
         size["f32"] += n
     elif name == "armloop_step_f64" or any(k in name for k in ("Inversed", "Controllerd", "Trigd", "reald")):
         size["f64"] += n
-print("step code size %s: f32 %d B, f64 %d B (armloop functions only; libm and soft-float helpers not counted)" % (t, size["f32"], size["f64"]))
+    if name == "armloop_step_panda_f32":
+        size["panda"] = n
+print("step code size %s: f32 %d B, f64 %d B (armloop functions only; libm and soft-float helpers not counted); Panda 6-D f32 step %d B (the exported function, callees inlined by LTO; out-of-line ones not counted)" % (t, size["f32"], size["f64"], size.get("panda", 0)))
 ' "$t"
 done
-
-say "golden vectors and the Panda's chain from the host"
-mkdir -p firmware/golden
-(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet --release -- golden firmware/golden/vectors.rs
- cargo run --quiet --release -- model robots/panda/panda.urdf --base panda_link0 \
-   --tip panda_hand --rust > firmware/golden/panda_chain.rs
- cargo run --quiet --release -- model robots/ur5/ur5_robot.urdf --base base_link \
-   --tip ee_link --rust > firmware/golden/ur5_chain.rs)
 
 say "QEMU image for mps2-an386"
 (cd firmware && "${build[@]}")

@@ -24,6 +24,8 @@ pub trait ArmModel<const N: usize, const D: usize>:
     fn cast_to<T: Real>(&self) -> Self::Cast<T>;
     /// A name for messages: `two_link` or `chain`.
     fn family(&self) -> &'static str;
+    /// Position limits of joint i, rad or m (±∞ where there is none).
+    fn position_limits(&self, i: usize) -> (f64, f64);
 }
 
 impl ArmModel<2, 2> for TwoLink<f64> {
@@ -34,6 +36,9 @@ impl ArmModel<2, 2> for TwoLink<f64> {
     fn family(&self) -> &'static str {
         "two_link"
     }
+    fn position_limits(&self, _: usize) -> (f64, f64) {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    }
 }
 
 impl<const N: usize, const D: usize> ArmModel<N, D> for Chain<f64, N> {
@@ -43,6 +48,10 @@ impl<const N: usize, const D: usize> ArmModel<N, D> for Chain<f64, N> {
     }
     fn family(&self) -> &'static str {
         "chain"
+    }
+    fn position_limits(&self, i: usize) -> (f64, f64) {
+        let l = &self.links()[i].limits;
+        (l.lower, l.upper)
     }
 }
 
@@ -262,19 +271,21 @@ fn initial_joints_chain<const N: usize, const D: usize>(
             ),
         )
     })?;
-    within_limits(arm, &q).map_err(|m| err("start", m))?;
+    within_limits::<Chain<f64, N>, N, D>(arm, &q).map_err(|m| err("start", m))?;
     Ok(q)
 }
 
-fn within_limits<const N: usize>(arm: &Chain<f64, N>, q: &SVector<f64, N>) -> Result<(), String> {
-    for (i, l) in arm.links().iter().enumerate() {
-        if q[i] < l.limits.lower || q[i] > l.limits.upper {
+fn within_limits<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    arm: &A,
+    q: &SVector<f64, N>,
+) -> Result<(), String> {
+    for i in 0..N {
+        let (lo, hi) = arm.position_limits(i);
+        if q[i] < lo || q[i] > hi {
             return Err(format!(
-                "joint {} at {:.3} rad is outside its limits [{:.3}, {:.3}]",
+                "joint {} at {:.3} is outside its limits [{lo:.3}, {hi:.3}]",
                 i + 1,
                 q[i],
-                l.limits.lower,
-                l.limits.upper
             ));
         }
     }
@@ -296,7 +307,8 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
             }
             // Walk the reference at up to 2 000 points, following it by inverse kinematics
             // from the start: every point must be reached inside the joint limits and away
-            // from a singularity (Hadamard ratio of J at least a fifth of singular_ratio).
+            // from a singularity (the singularity ratio of J at least a fifth of
+            // singular_ratio).
             let traj = trajectory::<f64, D>(sc);
             let samples = sc.ticks().clamp(1, 2000);
             let min_ratio = 0.2 * sc.controller.singular_ratio;
@@ -315,6 +327,15 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                     ));
                 };
                 q = next;
+                if let Err(m) = within_limits::<A, N, D>(&arms.plant, &q) {
+                    return Err(err(
+                        "trajectory",
+                        format!(
+                            "the reference at t = {t:.3} s, {:?}, needs {m}",
+                            x.as_slice()
+                        ),
+                    ));
+                }
                 let j: armloop_shared::SMatrix<f64, D, N> = arms.plant.jacobian(&q);
                 let h = GuardedInverse::<f64>::ratio(&j);
                 if h < min_ratio {
@@ -322,7 +343,7 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                         "trajectory",
                         format!(
                             "the reference at t = {t:.3} s passes through a singularity \
-                             (Hadamard ratio {h:.4} < {min_ratio:.4})"
+                             (singularity ratio {h:.4} < {min_ratio:.4})"
                         ),
                     ));
                 }

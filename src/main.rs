@@ -565,6 +565,11 @@ fn model(
         }
     };
     if rust {
+        // The consts must build a chain: check it here, not on the target.
+        if let Err(e) = validate_chain(&arm, gravity) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
         print!("{}", arm.to_rust(gravity));
         return ExitCode::SUCCESS;
     }
@@ -609,27 +614,47 @@ fn model(
     }
 }
 
-fn print_mass(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
-    fn show<const N: usize>(arm: &armloop_urdf::UrdfArm, g: [f64; 3]) -> Result<(), String> {
+/// Builds the chain of `arm` (validation of every spec, M(0) positive definite) and, with
+/// `print`, prints M(0).
+fn chain_check(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3], print: bool) -> Result<(), String> {
+    fn show<const N: usize>(
+        arm: &armloop_urdf::UrdfArm,
+        g: [f64; 3],
+        print: bool,
+    ) -> Result<(), String> {
         use armloop_shared::Dynamics;
         let chain = arm.chain::<N>(g).map_err(|e| e.to_string())?;
-        let m = chain.mass_matrix(&armloop_shared::SVector::zeros());
-        println!("M(q = 0), kg·m²:");
-        for r in 0..N {
-            let row: Vec<String> = (0..N).map(|c| format!("{:9.4}", m[(r, c)])).collect();
-            println!("  [{}]", row.join(" "));
+        if print {
+            let m = chain.mass_matrix(&armloop_shared::SVector::zeros());
+            println!("M(q = 0), kg·m²:");
+            for r in 0..N {
+                let row: Vec<String> = (0..N).map(|c| format!("{:9.4}", m[(r, c)])).collect();
+                println!("  [{}]", row.join(" "));
+            }
         }
         Ok(())
     }
     match arm.dof() {
-        1 => show::<1>(arm, gravity),
-        2 => show::<2>(arm, gravity),
-        3 => show::<3>(arm, gravity),
-        4 => show::<4>(arm, gravity),
-        5 => show::<5>(arm, gravity),
-        6 => show::<6>(arm, gravity),
-        7 => show::<7>(arm, gravity),
-        8 => show::<8>(arm, gravity),
-        n => Err(format!("{n} joints: at most 8 are supported")),
+        1 => show::<1>(arm, gravity, print),
+        2 => show::<2>(arm, gravity, print),
+        3 => show::<3>(arm, gravity, print),
+        4 => show::<4>(arm, gravity, print),
+        5 => show::<5>(arm, gravity, print),
+        6 => show::<6>(arm, gravity, print),
+        7 => show::<7>(arm, gravity, print),
+        8 => show::<8>(arm, gravity, print),
+        n => Err(format!(
+            "{}: {n} joints: at most {} fit the wire messages",
+            arm.file,
+            armloop_shared::msg::MAX_JOINTS
+        )),
     }
+}
+
+fn print_mass(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
+    chain_check(arm, gravity, true)
+}
+
+fn validate_chain(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
+    chain_check(arm, gravity, false)
 }

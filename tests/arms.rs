@@ -143,3 +143,80 @@ fn the_matrix_stability_test_predicts_the_panda() {
         );
     }
 }
+
+#[test]
+fn an_unknown_payload_is_a_dynamics_error_that_eq_19_does_not_remove() {
+    // 2 kg at the Panda's task frame that the controller's M̂, ĥ do not have, Ĵ exact. With
+    // Ĵ = J and λ = 1, eq. 19's task part is λĴ⁺(u − Ẍ) + Ĵ⁺Ĵ q̈ = J⁺(u − J̇q̇): computed
+    // torque, the same as naive, so the payload's error stays. The law cancels a Jacobian
+    // error, not a dynamics error; only the oracle, which knows the payload, removes it.
+    let mut rms = Vec::new();
+    for (law, payload) in [
+        (LawKind::Naive, 0.0),
+        (LawKind::Naive, 2.0),
+        (LawKind::Paper, 2.0),
+        (LawKind::Exact, 2.0),
+    ] {
+        let mut sc = load("panda-circle.toml");
+        sc.jacobian_error = JacobianErrorSpec::None;
+        sc.controller.law = law;
+        sc.controller.literal = true;
+        sc.dynamics_error = Some(armloop::scenario::ArmOverride {
+            payload: Some(payload),
+            ..Default::default()
+        });
+        let log = simulate(&sc).unwrap();
+        assert_eq!(log.status, Status::Ok, "{law:?} {payload}");
+        let (p, o) = tail_rms(&log, 2.0);
+        println!("panda-circle, payload {payload} kg unknown, {law:?}: position RMS {p:.3e} m, orientation RMS {o:.3e} rad (t >= 2 s)");
+        rms.push(p);
+    }
+    let (clean, naive, paper, exact) = (rms[0], rms[1], rms[2], rms[3]);
+    assert!(
+        naive > 100.0 * clean,
+        "the payload must disturb naive: {naive:e} vs {clean:e}"
+    );
+    assert!(
+        (paper - naive).abs() <= 1e-9 * naive,
+        "paper {paper:e} vs naive {naive:e}"
+    );
+    assert!(
+        exact < naive / 100.0,
+        "exact knows the payload: {exact:e} vs naive {naive:e}"
+    );
+}
+
+#[test]
+fn a_joint_offset_is_a_jacobian_error_that_paper_compensates() {
+    // The controller's model has joint 2 off by 0.05 rad (a calibration error); position task.
+    let mut rms = Vec::new();
+    for (law, offset) in [
+        (LawKind::Naive, 0.0),
+        (LawKind::Naive, 0.05),
+        (LawKind::Paper, 0.05),
+    ] {
+        let mut sc = load("panda-tool.toml");
+        sc.arm.tool = None;
+        sc.urdf = None;
+        sc.jacobian_error = JacobianErrorSpec::Parametric {
+            l1: None,
+            l2: None,
+            tool: None,
+            joint_offset: Some(vec![0.0, offset, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        };
+        sc.controller.law = law;
+        let text = toml::to_string(&sc).unwrap();
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+        let sc = Scenario::parse_in(&text, &dir).unwrap();
+        let log = simulate(&sc).unwrap();
+        assert_eq!(log.status, Status::Ok);
+        let (p, _) = tail_rms(&log, 2.0);
+        println!("panda joint-2 offset {offset} rad, {law:?}: position RMS {p:.3e} m (t >= 2 s)");
+        rms.push(p);
+    }
+    assert!(
+        rms[1] > 3.0 * rms[0],
+        "the offset must disturb naive: {rms:?}"
+    );
+    assert!(rms[2] < rms[1] / 3.0, "paper must compensate: {rms:?}");
+}

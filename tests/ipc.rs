@@ -267,18 +267,15 @@ fn the_panda_over_ipc_matches_the_offline_sim_to_the_bit() {
     );
 }
 
-#[test]
-fn a_controller_for_another_arm_refuses_the_plant() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let panda = shipped(dir.path(), "panda-circle.toml", 0.3, "");
-    let ur5 = shipped(dir.path(), "ur5-position.toml", 0.3, "");
+/// Runs the plant of `plant_sc` against the controller of `controller_sc` and asserts that the
+/// controller refuses it (a message naming the plant's shape) and the plant applies nothing.
+fn refuses(dir: &Path, plant_sc: &Path, controller_sc: &Path, needle: &str) {
     let svc = service();
-    let out = dir.path().join("out");
+    let out = dir.join("out");
     let o = out.to_str().unwrap();
     let plant = spawn(&[
         "plant",
-        panda.to_str().unwrap(),
+        plant_sc.to_str().unwrap(),
         "--service",
         &svc,
         "--out",
@@ -286,7 +283,7 @@ fn a_controller_for_another_arm_refuses_the_plant() {
     ]);
     let controller = spawn(&[
         "controller",
-        ur5.to_str().unwrap(),
+        controller_sc.to_str().unwrap(),
         "--service",
         &svc,
         "--out",
@@ -296,14 +293,31 @@ fn a_controller_for_another_arm_refuses_the_plant() {
     let p = wait_with_timeout(plant, Duration::from_secs(60));
     let err = String::from_utf8_lossy(&c.stderr);
     assert!(!c.status.success(), "the controller must refuse: {err}");
-    assert!(
-        err.contains("another arm") && err.contains("N = 7, D = 6"),
-        "{err}"
-    );
+    assert!(err.contains("another arm") && err.contains(needle), "{err}");
     // The plant got no command it could use: every tick is a miss, none is applied.
     assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
     let t = json(&out.join("timing.json"));
     assert_eq!(t["counts"]["on_time"], 0, "{t}");
+}
+
+#[test]
+fn a_controller_for_another_arm_refuses_the_plant() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // Another shape: the UR5's position controller against the Panda's pose plant.
+    let dir = tempfile::tempdir().unwrap();
+    let panda = shipped(dir.path(), "panda-circle.toml", 0.3, "");
+    let ur5 = shipped(dir.path(), "ur5-position.toml", 0.3, "");
+    refuses(dir.path(), &panda, &ur5, "N = 7, D = 6");
+    // The same shape, another arm: the Panda with a 5 cm tool the plant does not have.
+    let dir = tempfile::tempdir().unwrap();
+    let panda = shipped(dir.path(), "panda-circle.toml", 0.3, "");
+    let text = std::fs::read_to_string(&panda).unwrap().replace(
+        "task = \"pose\"",
+        "task = \"pose\"\ntool = { xyz = [0.0, 0.0, 0.05] }",
+    );
+    let tooled = dir.path().join("tooled.toml");
+    std::fs::write(&tooled, text).unwrap();
+    refuses(dir.path(), &panda, &tooled, "arm id");
 }
 
 #[test]

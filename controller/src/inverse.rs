@@ -13,7 +13,8 @@ use armloop_shared::{Real, SMatrix, SVector};
 /// from zero at the switch (no jump in the command) to `damping` · s at h = 0, where the result
 /// stays finite.
 ///
-/// A wide Ĵ (N joints > D task dimensions, a redundant arm) is judged by
+/// A wide Ĵ (N joints > D task dimensions, a redundant arm), and a square pose Jacobian (whose
+/// columns mix metres and radians), is judged by
 /// h = √det(G) / ∏_b (tr G_b / n_b)^(n_b / 2), G = ĴĴᵀ, over the task's unit blocks b (all D
 /// rows; for a pose the 3 position rows and the 3 orientation rows): the ratio of the
 /// geometric to the arithmetic mean of the eigenvalues of the block-normalised G, in [0, 1].
@@ -69,9 +70,10 @@ impl<T: Real> GuardedInverse<T> {
     }
 
     /// The singularity ratio of Ĵ: the Hadamard ratio |det Ĵ| / ∏ ‖ĵᵢ‖ over the columns when Ĵ
-    /// is square, the block-normalised ratio of the type docs when it is wide (N > D).
+    /// is square with D ≤ 3, the block-normalised ratio of the type docs when it is wide
+    /// (N > D) or a square pose Jacobian.
     pub fn ratio<const N: usize, const D: usize>(j: &SMatrix<T, D, N>) -> T {
-        if N == D {
+        if Self::by_columns::<N, D>() {
             let sq = square(j);
             let (_, det) = eliminate(&sq, &SVector::zeros());
             Self::ratio_of(&sq, det)
@@ -85,6 +87,14 @@ impl<T: Real> GuardedInverse<T> {
                 T::zero()
             }
         }
+    }
+
+    /// A square Ĵ of one unit (D ≤ 3: positions) is judged by its columns and solved by
+    /// elimination; a wide one, or a square pose Jacobian (metres and radians), by the
+    /// block-normalised ratio and the Gram solve, which for N = D is Ĵ⁻¹ r.
+    #[inline]
+    const fn by_columns<const N: usize, const D: usize>() -> bool {
+        N == D && D != 6
     }
 
     #[inline]
@@ -131,7 +141,7 @@ impl<T: Real> GuardedInverse<T> {
         r: &SVector<T, D>,
         z: Option<&SVector<T, N>>,
     ) -> (SVector<T, N>, SVector<T, N>, bool) {
-        if N == D {
+        if Self::by_columns::<N, D>() {
             let (y, damped) = self.solve_square(&square(j), &SVector::from_fn(|i, _| r[i]));
             return (y, SVector::zeros(), damped);
         }

@@ -25,6 +25,17 @@ fn rotvecs() -> Vec<Vec3<f64>> {
 }
 
 #[test]
+fn exp_agrees_with_rodrigues_about_the_axis() {
+    for r in rotvecs() {
+        let angle = r.norm();
+        let axis = r / angle;
+        let (s, c) = angle.sin_cos();
+        let rod = armloop_shared::spatial::axis_rotation(&axis, s, c);
+        assert!((rotation_exp(&r) - rod).amax() < 1e-12, "{r:?}");
+    }
+}
+
+#[test]
 fn log_inverts_exp_near_zero_and_near_pi() {
     for r in rotvecs() {
         let m = rotation_exp(&r);

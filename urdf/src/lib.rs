@@ -117,6 +117,7 @@ struct Positions {
     file: String,
     line: HashMap<(String, String), u32>,
     has_inertial: HashMap<String, bool>,
+    has_limit: HashMap<String, bool>,
 }
 
 impl Positions {
@@ -127,6 +128,7 @@ impl Positions {
         })?;
         let mut line = HashMap::new();
         let mut has_inertial = HashMap::new();
+        let mut has_limit = HashMap::new();
         for n in doc.root_element().children().filter(|n| n.is_element()) {
             let tag = n.tag_name().name();
             if tag != "link" && tag != "joint" {
@@ -140,12 +142,16 @@ impl Positions {
             if tag == "link" {
                 let inertial = n.children().any(|c| c.has_tag_name("inertial"));
                 has_inertial.insert(name.to_string(), inertial);
+            } else {
+                let limit = n.children().any(|c| c.has_tag_name("limit"));
+                has_limit.insert(name.to_string(), limit);
             }
         }
         Ok(Self {
             file: file.to_string(),
             line,
             has_inertial,
+            has_limit,
         })
     }
 
@@ -300,15 +306,24 @@ pub fn parse(file: &str, text: &str, sel: &Selection) -> Result<UrdfArm, UrdfErr
         if actuated(j) {
             let axis = unit_axis(&pos, j, Vec3::from(j.axis.xyz.0))?;
             let origin = acc.compose(&pose_of(&j.origin));
-            let (lower, upper) = match j.joint_type {
-                urdf_rs::JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
-                _ => (j.limit.lower, j.limit.upper),
-            };
-            let limits = Limits {
-                lower,
-                upper,
-                velocity: j.limit.velocity,
-                effort: j.limit.effort,
+            let continuous = matches!(j.joint_type, urdf_rs::JointType::Continuous);
+            let has_limit = pos.has_limit.get(j.name.as_str()).copied().unwrap_or(false);
+            let limits = match (continuous, has_limit) {
+                // A continuous joint may leave out <limit> (URDF): no limit at all.
+                (true, false) => Limits::none(),
+                (true, true) => Limits {
+                    lower: f64::NEG_INFINITY,
+                    upper: f64::INFINITY,
+                    ..limit_of(j)
+                },
+                (false, false) => {
+                    return Err(pos.err(
+                        "joint",
+                        &j.name,
+                        "a revolute or prismatic joint needs <limit> (URDF)",
+                    ))
+                }
+                (false, true) => limit_of(j),
             };
             if limits.lower.is_nan() || limits.upper.is_nan() || limits.lower > limits.upper {
                 return Err(pos.err("joint", &j.name, "<limit> lower is above upper"));
@@ -387,6 +402,16 @@ pub fn parse(file: &str, text: &str, sel: &Selection) -> Result<UrdfArm, UrdfErr
         tip_link_frame: FrameSpec::from_placement(&acc),
         locked,
     })
+}
+
+/// A joint's `<limit>` as read.
+fn limit_of(j: &urdf_rs::Joint) -> Limits<f64> {
+    Limits {
+        lower: j.limit.lower,
+        upper: j.limit.upper,
+        velocity: j.limit.velocity,
+        effort: j.limit.effort,
+    }
 }
 
 fn unit_axis(pos: &Positions, j: &urdf_rs::Joint, a: Vec3<f64>) -> Result<Vec3<f64>, UrdfError> {

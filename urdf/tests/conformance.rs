@@ -202,6 +202,73 @@ fn panda_position_and_pose() {
     conformance::<_, 7, 6>("Panda pose", &panda());
 }
 
+/// A 3-joint arm with a prismatic joint in the middle (R-P-R), inertias off-diagonal and
+/// centres of mass off the axes: the branches no shipped robot takes.
+fn rpr() -> armloop_shared::Chain<f64, 3> {
+    use armloop_shared::{FrameSpec, JointKind, JointSpec, Limits};
+    let body = |mass: f64, com: [f64; 3]| JointSpec {
+        kind: JointKind::Revolute,
+        axis: [0.0, 0.0, 1.0],
+        origin: FrameSpec::identity(),
+        mass,
+        com,
+        inertia: [0.02, 0.001, -0.002, 0.03, 0.0015, 0.025],
+        damping: 0.0,
+        limits: Limits::none(),
+    };
+    let mut j1 = body(3.0, [0.1, 0.02, 0.05]);
+    j1.origin = FrameSpec::translation([0.0, 0.0, 0.3]);
+    let mut j2 = body(2.0, [0.0, 0.05, 0.2]);
+    j2.kind = JointKind::Prismatic;
+    let (s, c) = 0.4f64.sin_cos();
+    j2.axis = [0.0, s, c];
+    j2.origin = FrameSpec {
+        rot: [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
+        pos: [0.3, 0.0, 0.1],
+    };
+    let mut j3 = body(1.0, [0.05, 0.0, 0.1]);
+    j3.axis = [1.0, 0.0, 0.0];
+    j3.origin = FrameSpec::translation([0.0, 0.0, 0.4]);
+    armloop_shared::Chain::new(
+        &[j1, j2, j3],
+        &FrameSpec::translation([0.0, 0.1, 0.2]),
+        URDF_GRAVITY,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_prismatic_joint_and_skewed_bodies() {
+    conformance::<_, 3, 3>("R-P-R", &rpr());
+    conformance::<_, 3, 2>("R-P-R planar", &rpr());
+}
+
+#[test]
+fn the_f32_chain_agrees_with_f64() {
+    let (c64, c32) = (panda(), panda().cast::<f32>());
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let mut worst = [0.0f64; 3];
+    for _ in 0..100 {
+        let (q, qd) = random_state::<7>(&mut rng);
+        let a: armloop_shared::ArmTerms<f64, 7, 6> = c64.terms(&q, &qd);
+        let b: armloop_shared::ArmTerms<f32, 7, 6> = c32.terms(&q.cast::<f32>(), &qd.cast::<f32>());
+        let rel = |x: &[f64], y: &[f32]| {
+            let scale = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            x.iter()
+                .zip(y)
+                .fold(0.0f64, |m, (u, v)| m.max((u - f64::from(*v)).abs() / scale))
+        };
+        worst[0] = worst[0].max(rel(a.jacobian.as_slice(), b.jacobian.as_slice()));
+        worst[1] = worst[1].max(rel(a.mass.as_slice(), b.mass.as_slice()));
+        worst[2] = worst[2].max(rel(a.bias.as_slice(), b.bias.as_slice()));
+    }
+    println!(
+        "Panda f32 vs f64, worst relative difference: J {:.1e}, M {:.1e}, h {:.1e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(worst.iter().all(|w| *w < 1e-5), "{worst:?}");
+}
+
 #[test]
 fn energy_is_conserved_without_torque() {
     let drift2 = energy_drift(&two_link_chain(), SVector::<f64, 2>::new(0.3, 1.2));

@@ -141,3 +141,21 @@ fn generated_rust_writes_every_float_exactly() {
     assert!(src.contains("lower: f64::NEG_INFINITY"));
     assert!(src.contains("pub const GRAVITY: [f64; 3] = [0.0, -9.81, 0.0];"));
 }
+
+#[test]
+fn a_continuous_joint_may_leave_out_its_limit_and_a_revolute_one_may_not() {
+    let text = GOOD.replacen("<limit effort=\"1e6\" velocity=\"1e3\"/>", "", 1);
+    let arm = parse("arm.urdf", &text, &sel("base", "tip")).unwrap();
+    assert_eq!(arm.joints[0].spec.limits.effort, f64::INFINITY);
+    assert_eq!(arm.joints[1].spec.limits.effort, 1e6);
+    let revolute = text.replacen(
+        "name=\"joint1\" type=\"continuous\"",
+        "name=\"joint1\" type=\"revolute\"",
+        1,
+    );
+    let e = error(&revolute, &sel("base", "tip"));
+    assert!(
+        e.contains("<joint name=\"joint1\">") && e.contains("needs <limit>"),
+        "{e}"
+    );
+}

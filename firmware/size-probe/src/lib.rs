@@ -3,7 +3,32 @@
 #![allow(improper_ctypes_definitions)]
 
 use armloop_controller::{Command, Controller, ControllerState, Reference};
-use armloop_shared::{Measurement, TwoLink};
+use armloop_shared::{Chain, ChainError, Measurement, TwoLink};
+
+/// The Panda's chain, as `armloop model robots/panda/panda.urdf --rust` writes it.
+#[allow(dead_code)]
+mod panda_chain {
+    include!("../../golden/panda_chain.rs");
+}
+
+/// The Panda's chain from the generated consts, built in f64 and cast to f32 (as the firmware
+/// image and the host do).
+#[no_mangle]
+pub extern "C" fn armloop_panda_chain_f32() -> Result<Chain<f32, 7>, ChainError> {
+    Chain::<f64, 7>::new(&panda_chain::JOINTS, &panda_chain::TIP, panda_chain::GRAVITY)
+        .map(|c| c.cast::<f32>())
+}
+
+/// One f32 step of the Panda's 6-D pose controller.
+#[no_mangle]
+pub extern "C" fn armloop_step_panda_f32(
+    ctl: &Controller<f32, Chain<f32, 7>, 7, 6>,
+    state: &mut ControllerState<f32, 7>,
+    m: &Measurement<f32, 7, 6>,
+    r: &Reference<f32, 6>,
+) -> Command<f32, 7> {
+    ctl.step(state, m, r)
+}
 
 /// One f32 controller step (every law: the law is chosen at run time).
 #[no_mangle]
