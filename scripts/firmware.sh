@@ -61,25 +61,31 @@ mkdir -p firmware/golden
    --tip ee_link --rust > firmware/golden/ur5_chain.rs)
 
 say "code size of the controller step per target (firmware/size-probe)"
-for t in "${TARGETS[@]}"; do
-  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet)
-  readelf -sW "firmware/size-probe/target/$t/release/libarmloop_size_probe.a" | python3 -c '
+# Sums the sizes of the armloop functions of one build of the probe: "f32 f64" on stdout.
+step_sizes() {
+  readelf -sW "firmware/size-probe/target/$1/release/libarmloop_size_probe.a" | python3 -c '
 import sys
-t = sys.argv[1]
 size = {"f32": 0, "f64": 0}
 for line in sys.stdin:
     f = line.split()
     if len(f) < 8 or f[3] != "FUNC" or "armloop" not in f[7]:
         continue
     name, n = f[7], int(f[2])
-    if name == "armloop_step_f32" or any(k in name for k in ("Inversef", "Controllerf", "Trigf", "realf")):
+    if name in ("armloop_step_f32", "armloop_step_panda_f32", "armloop_panda_chain_f32") or any(k in name for k in ("Inversef", "Controllerf", "Trigf", "realf", "Chainf", "taskf")):
         size["f32"] += n
     elif name == "armloop_step_f64" or any(k in name for k in ("Inversed", "Controllerd", "Trigd", "reald")):
         size["f64"] += n
-    if name == "armloop_step_panda_f32":
-        size["panda"] = n
-print("step code size %s: f32 %d B, f64 %d B (armloop functions only; libm and soft-float helpers not counted); Panda 6-D f32 step %d B (the exported function, callees inlined by LTO; out-of-line ones not counted)" % (t, size["f32"], size["f64"], size.get("panda", 0)))
-' "$t"
+print(size["f32"], size["f64"])
+'
+}
+for t in "${TARGETS[@]}"; do
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet)
+  read -r f32 f64 < <(step_sizes "$t")
+  # The same probe with the Panda's 6-D f32 step and its chain from the generated consts: this
+  # is where the Panda step builds for every target; its size is what it adds.
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --features panda)
+  read -r f32p _ < <(step_sizes "$t")
+  echo "step code size $t: f32 $f32 B, f64 $f64 B (armloop functions only; libm and soft-float helpers not counted); the Panda's 6-D f32 step and its chain's construction add $((f32p - f32)) B"
 done
 
 say "QEMU image for mps2-an386"

@@ -3,9 +3,12 @@
 #![allow(improper_ctypes_definitions)]
 
 use armloop_controller::{Command, Controller, ControllerState, Reference};
-use armloop_shared::{Chain, ChainError, Measurement, TwoLink};
+use armloop_shared::{Measurement, TwoLink};
+#[cfg(feature = "panda")]
+use armloop_shared::{Chain, ChainError};
 
 /// The Panda's chain, as `armloop model robots/panda/panda.urdf --rust` writes it.
+#[cfg(feature = "panda")]
 #[allow(dead_code)]
 mod panda_chain {
     include!("../../golden/panda_chain.rs");
@@ -13,6 +16,7 @@ mod panda_chain {
 
 /// The Panda's chain from the generated consts, built in f64 and cast to f32 (as the firmware
 /// image and the host do).
+#[cfg(feature = "panda")]
 #[no_mangle]
 pub extern "C" fn armloop_panda_chain_f32() -> Result<Chain<f32, 7>, ChainError> {
     Chain::<f64, 7>::new(&panda_chain::JOINTS, &panda_chain::TIP, panda_chain::GRAVITY)
@@ -20,6 +24,7 @@ pub extern "C" fn armloop_panda_chain_f32() -> Result<Chain<f32, 7>, ChainError>
 }
 
 /// One f32 step of the Panda's 6-D pose controller.
+#[cfg(feature = "panda")]
 #[no_mangle]
 pub extern "C" fn armloop_step_panda_f32(
     ctl: &Controller<f32, Chain<f32, 7>, 7, 6>,
