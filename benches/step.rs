@@ -7,7 +7,7 @@
 use armloop::arms::{self, ArmModel, Arms, Visit};
 use armloop::scenario::{LawKind, Precision};
 use armloop::Scenario;
-use armloop_shared::{Kinematics, Measurement, Real, SerialArm};
+use armloop_shared::{Dynamics, Kinematics, Measurement, Real, SerialArm};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
 use std::path::Path;
@@ -89,6 +89,57 @@ fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     }
 }
 
+/// FK + J + J̇q̇, RNEA (h), CRBA (M) and all terms of the model, in scalar `T`.
+fn model<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    c: &mut Criterion,
+    name: &str,
+    arm: &A::Cast<T>,
+    meas: &[Measurement<f64, N, D>],
+) {
+    let precision = if T::lit(0.1).to_f64() == 0.1 {
+        "f64"
+    } else {
+        "f32"
+    };
+    let meas: Vec<Measurement<T, N, D>> = meas.iter().map(|m| m.cast::<T>()).collect();
+    let mut i = 0usize;
+    c.bench_function(&format!("kinematics/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            let m = &meas[i];
+            black_box(Kinematics::<T, N, D>::kinematics(
+                arm,
+                black_box(&m.q),
+                black_box(&m.qd),
+            ))
+        })
+    });
+    c.bench_function(&format!("rnea_bias/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            let m = &meas[i];
+            black_box(arm.bias(black_box(&m.q), black_box(&m.qd)))
+        })
+    });
+    c.bench_function(&format!("crba_mass/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            black_box(arm.mass_matrix(black_box(&meas[i].q)))
+        })
+    });
+    c.bench_function(&format!("terms/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            let m = &meas[i];
+            black_box(SerialArm::<T, N, D>::terms(
+                arm,
+                black_box(&m.q),
+                black_box(&m.qd),
+            ))
+        })
+    });
+}
+
 impl Visit for Bench<'_> {
     type Out = ();
     fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
@@ -98,43 +149,8 @@ impl Visit for Bench<'_> {
     ) {
         let (c, name) = (self.0, self.1);
         let meas = inputs(sc, &arms);
-        let arm = arms.plant;
-        let mut i = 0usize;
-        c.bench_function(&format!("kinematics/{name}/f64"), |b| {
-            b.iter(|| {
-                i = (i + 1) % meas.len();
-                let m = &meas[i];
-                black_box(Kinematics::<f64, N, D>::kinematics(
-                    &arm,
-                    black_box(&m.q),
-                    black_box(&m.qd),
-                ))
-            })
-        });
-        c.bench_function(&format!("rnea_bias/{name}/f64"), |b| {
-            b.iter(|| {
-                i = (i + 1) % meas.len();
-                let m = &meas[i];
-                black_box(arm.bias(black_box(&m.q), black_box(&m.qd)))
-            })
-        });
-        c.bench_function(&format!("crba_mass/{name}/f64"), |b| {
-            b.iter(|| {
-                i = (i + 1) % meas.len();
-                black_box(arm.mass_matrix(black_box(&meas[i].q)))
-            })
-        });
-        c.bench_function(&format!("terms/{name}/f64"), |b| {
-            b.iter(|| {
-                i = (i + 1) % meas.len();
-                let m = &meas[i];
-                black_box(SerialArm::<f64, N, D>::terms(
-                    &arm,
-                    black_box(&m.q),
-                    black_box(&m.qd),
-                ))
-            })
-        });
+        model::<f64, A, N, D>(c, name, &arms.plant.cast_to::<f64>(), &meas);
+        model::<f32, A, N, D>(c, name, &arms.plant.cast_to::<f32>(), &meas);
         controller::<f64, A, N, D>(c, name, sc, &arms, &meas);
         controller::<f32, A, N, D>(c, name, sc, &arms, &meas);
         let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, &arms);

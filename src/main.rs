@@ -173,8 +173,21 @@ enum Command {
         #[arg(long)]
         tip: String,
         /// A tool offset from the tip link, m: x,y,z.
-        #[arg(long, value_delimiter = ',', num_args = 3)]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 3,
+            allow_negative_numbers = true
+        )]
         tool: Option<Vec<f64>>,
+        /// The tool's orientation on the tip link, URDF roll,pitch,yaw, rad.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            num_args = 3,
+            allow_negative_numbers = true
+        )]
+        tool_rpy: Option<Vec<f64>>,
         /// Gravity in the base frame, m/s²: x,y,z (default 0,0,-9.81).
         #[arg(
             long,
@@ -435,9 +448,10 @@ fn main() -> ExitCode {
             base,
             tip,
             tool,
+            tool_rpy,
             gravity,
             rust,
-        } => model(&urdf, base, tip, tool, gravity, rust),
+        } => model(&urdf, base, tip, tool, tool_rpy, gravity, rust),
         Command::Golden { out } => match out
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)
@@ -534,6 +548,7 @@ fn model(
     base: String,
     tip: String,
     tool: Option<Vec<f64>>,
+    tool_rpy: Option<Vec<f64>>,
     gravity: Option<Vec<f64>>,
     rust: bool,
 ) -> ExitCode {
@@ -544,17 +559,28 @@ fn model(
         Some(v) => Ok(Some([v[0], v[1], v[2]])),
         None => Ok(None),
     };
-    let (tool, gravity) = match (finite3(&tool, "tool"), finite3(&gravity, "gravity")) {
-        (Ok(t), Ok(g)) => (t, g.unwrap_or(armloop_urdf::URDF_GRAVITY)),
-        (Err(e), _) | (_, Err(e)) => {
+    let parsed = (
+        finite3(&tool, "tool"),
+        finite3(&tool_rpy, "tool-rpy"),
+        finite3(&gravity, "gravity"),
+    );
+    let (tool, rpy, gravity) = match parsed {
+        (Ok(t), Ok(r), Ok(g)) => (t, r, g.unwrap_or(armloop_urdf::URDF_GRAVITY)),
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };
+    let tool = (tool.is_some() || rpy.is_some()).then(|| {
+        armloop_shared::FrameSpec::from_placement(&armloop_urdf::pose_placement(
+            tool.unwrap_or([0.0; 3]),
+            rpy.unwrap_or([0.0; 3]),
+        ))
+    });
     let sel = armloop_urdf::Selection {
         base,
         tip,
-        tool: tool.map(armloop_shared::FrameSpec::translation),
+        tool,
         locks: Vec::new(),
     };
     let arm = match armloop_urdf::load(urdf, &sel) {

@@ -210,3 +210,82 @@ fn bad_scenario_files_name_the_field() {
     assert_eq!(code, 2);
     assert!(stderr.contains("cannot read"));
 }
+
+#[test]
+fn model_prints_the_arm_writes_consts_and_refuses_a_bad_file_with_exit_2() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let panda = root.join("robots/panda/panda.urdf");
+    let p = panda.to_str().unwrap();
+    let (code, out, err) = armloop(&["model", p, "--base", "panda_link0", "--tip", "panda_hand"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("7 joints from `panda_link0` to `panda_hand`"),
+        "{out}"
+    );
+    assert!(
+        out.contains("panda_joint7") && out.contains("M(q = 0)"),
+        "{out}"
+    );
+    // The hand and fingers ride on link 7: it carries more than the link's own 0.735 kg.
+    assert!(
+        out.contains("panda_hand") && out.contains("panda_leftfinger"),
+        "{out}"
+    );
+    let (code, rust, err) = armloop(&[
+        "model",
+        p,
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand",
+        "--rust",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        rust.contains("pub const JOINTS: [JointSpec<f64>; 7]") && rust.contains("pub const TIP")
+    );
+    // A bad file: one line naming the element, exit code 2.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(&panda).unwrap().replacen(
+        "<mass value=\"4.970684\"/>",
+        "<mass value=\"-1\"/>",
+        1,
+    );
+    let bad = write(dir.path(), "bad.urdf", &text);
+    let (code, _, err) = armloop(&[
+        "model",
+        &bad,
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand",
+    ]);
+    assert_eq!(code, 2);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("<link name=\"panda_link1\">") && err.contains("must be positive"),
+        "{err}"
+    );
+    let (code, _, err) = armloop(&[
+        "model",
+        p,
+        "--base",
+        "panda_link0",
+        "--tip",
+        "nowhere",
+        "--rust",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown tip link `nowhere`"), "{err}");
+    let (code, _, err) = armloop(&[
+        "model",
+        p,
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand",
+        "--tool",
+        "0,0,nan",
+    ]);
+    assert_eq!(code, 2, "{err}");
+}
