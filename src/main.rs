@@ -99,8 +99,8 @@ enum Command {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
-        /// Seconds to wait for a controller to connect.
-        #[arg(long, default_value_t = 10.0)]
+        /// Seconds to wait for a controller to connect (0 < s <= 3600).
+        #[arg(long, default_value_t = 10.0, value_parser = seconds, allow_negative_numbers = true)]
         connect_timeout: f64,
         #[command(flatten)]
         rt: RtArgs,
@@ -118,25 +118,25 @@ enum Command {
         /// Wait strategy.
         #[arg(long, value_enum, default_value_t = WaitStrategy::Hybrid)]
         wait: WaitStrategy,
-        /// Hybrid: wake this many µs before the expected sample.
-        #[arg(long, default_value_t = 150)]
+        /// Hybrid: wake this many µs before the expected sample (at most 1 s).
+        #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
         guard_us: u64,
-        /// Exit when no state arrives for this many seconds.
-        #[arg(long, default_value_t = 1.0)]
+        /// Exit when no state arrives for this many seconds (0 < s <= 3600).
+        #[arg(long, default_value_t = 1.0, value_parser = seconds, allow_negative_numbers = true)]
         plant_timeout: f64,
         #[command(flatten)]
         rt: RtArgs,
     },
     /// Measure the kernel's periodic wake-up lateness (like cyclictest).
     Floor {
-        /// Period, µs.
-        #[arg(long, default_value_t = 1000)]
+        /// Period, µs (1 to 1 000 000).
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         period_us: u64,
-        /// Duration, s.
-        #[arg(long, default_value_t = 5.0)]
+        /// Duration, s (0 < s <= 3600).
+        #[arg(long, default_value_t = 5.0, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f64,
-        /// Report the share of wake-ups later than this, µs.
-        #[arg(long, default_value_t = 500)]
+        /// Report the share of wake-ups later than this, µs (1 to 10 000 000).
+        #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
         threshold_us: u64,
         #[command(flatten)]
         rt: RtArgs,
@@ -207,6 +207,20 @@ enum Command {
     },
 }
 
+/// A duration flag, s: finite, > 0 and at most an hour (a typo like `1e9` is refused, not
+/// slept on).
+fn seconds(text: &str) -> Result<f64, String> {
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    if v.is_finite() && v > 0.0 && v <= 3600.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be finite, > 0 and <= 3600 s, got {text}"))
+    }
+}
+
 /// Loads a scenario, printing the one-line error on failure.
 fn load(path: &Path) -> Option<Scenario> {
     match Scenario::load(path) {
@@ -225,8 +239,8 @@ enum BenchCommand {
         /// Scenario (rate, deadline, controller).
         #[arg(default_value = "scenarios/default.toml")]
         scenario: PathBuf,
-        /// Seconds per transport.
-        #[arg(long, default_value_t = 5.0)]
+        /// Seconds per transport (0 < s <= 3600).
+        #[arg(long, default_value_t = 5.0, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f64,
         /// Output directory.
         #[arg(long, default_value = "out/bench-ipc")]
@@ -237,8 +251,8 @@ enum BenchCommand {
         /// Scenario (controller, trajectory).
         #[arg(default_value = "scenarios/default.toml")]
         scenario: PathBuf,
-        /// Seconds per rate.
-        #[arg(long, default_value_t = 3.0)]
+        /// Seconds per rate (0 < s <= 3600).
+        #[arg(long, default_value_t = 3.0, value_parser = seconds, allow_negative_numbers = true)]
         seconds: f64,
         /// Output directory.
         #[arg(long, default_value = "out/bench-rate")]
@@ -249,7 +263,17 @@ enum BenchCommand {
 const PAPER_BASE: &str = include_str!("../scenarios/paper.toml");
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A bad flag is one line and exit code 2 (clap's own message, without its usage block);
+    // --help and --version print as usual.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            return ExitCode::from(2);
+        }
+    };
     match cli.command {
         Command::Bench { what } => {
             let (path, out, ipc, seconds) = match &what {

@@ -289,3 +289,61 @@ fn model_prints_the_arm_writes_consts_and_refuses_a_bad_file_with_exit_2() {
     ]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn bad_flags_get_one_line_and_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = write(dir.path(), "sc.toml", GOOD);
+    let out = dir.path().join("o");
+    let o = out.to_str().unwrap();
+    let cases: [(&[&str], &str); 7] = [
+        (&["floor", "--period-us", "0"], "--period-us"),
+        (&["floor", "--seconds", "nan"], "--seconds"),
+        (&["floor", "--seconds", "-1"], "--seconds"),
+        (&["floor", "--threshold-us", "0"], "--threshold-us"),
+        (
+            &[
+                "plant",
+                &sc,
+                "--service",
+                "s",
+                "--out",
+                o,
+                "--connect-timeout",
+                "inf",
+            ],
+            "--connect-timeout",
+        ),
+        (
+            &[
+                "controller",
+                &sc,
+                "--service",
+                "s",
+                "--out",
+                o,
+                "--plant-timeout",
+                "0",
+            ],
+            "--plant-timeout",
+        ),
+        (&["bench", "ipc", &sc, "--seconds", "1e9"], "--seconds"),
+    ];
+    for (args, flag) in cases {
+        let (code, _, err) = armloop(args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: one line: {err}"
+        );
+        assert!(
+            err.starts_with("error:") && err.contains(flag),
+            "{args:?}: {err}"
+        );
+    }
+    // --help still prints its page and succeeds.
+    let (code, out, _) = armloop(&["floor", "--help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("--period-us"));
+}
