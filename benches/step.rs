@@ -41,6 +41,15 @@ fn inputs<A: ArmModel<N, D>, const N: usize, const D: usize>(
     out
 }
 
+/// "f64" or "f32", for the benchmark names.
+fn precision<T: Real>() -> &'static str {
+    if T::lit(0.1).to_f64() == 0.1 {
+        "f64"
+    } else {
+        "f32"
+    }
+}
+
 fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     c: &mut Criterion,
     name: &str,
@@ -48,11 +57,7 @@ fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     arms: &Arms<A, N, D>,
     meas: &[Measurement<f64, N, D>],
 ) {
-    let precision = if T::lit(0.1).to_f64() == 0.1 {
-        "f64"
-    } else {
-        "f32"
-    };
+    let precision = precision::<T>();
     let meas: Vec<Measurement<T, N, D>> = meas.iter().map(|m| m.cast::<T>()).collect();
     for (law, kind) in [
         ("paper", LawKind::Paper),
@@ -96,11 +101,7 @@ fn model<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     arm: &A::Cast<T>,
     meas: &[Measurement<f64, N, D>],
 ) {
-    let precision = if T::lit(0.1).to_f64() == 0.1 {
-        "f64"
-    } else {
-        "f32"
-    };
+    let precision = precision::<T>();
     let meas: Vec<Measurement<T, N, D>> = meas.iter().map(|m| m.cast::<T>()).collect();
     let mut i = 0usize;
     c.bench_function(&format!("kinematics/{name}/{precision}"), |b| {
