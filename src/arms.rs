@@ -5,13 +5,18 @@
 //! dynamics model, its believed kinematics and the start) for the arm's shape and hands them to
 //! a [`Visit`], whose one generic method every command (sim, plant, controller, bench)
 //! implements once. The shapes a URDF arm may have are listed in [`SHAPES`].
+use crate::scenario::Precision;
 use crate::scenario::{
     ArmKind, JacobianErrorSpec, LawKind, Scenario, ScenarioError, TrajectorySpec,
 };
-use armloop_controller::{Controller, GuardedInverse, JacobianModel, Posture, Trajectory};
+use armloop_controller::safety::{JointLimits, Reflex, Safety, SafetyConfig};
+use armloop_controller::{
+    ConfigError, Controller, ControllerConfig, GuardedInverse, JacobianModel, Posture, Resume,
+    Trajectory,
+};
 use armloop_shared::spatial::{Placement, Vec3};
 use armloop_shared::task::rotation_log;
-use armloop_shared::{task_error, Chain, Kinematics, Real, SVector, SerialArm, TwoLink};
+use armloop_shared::{task_error, Chain, Kinematics, Limits, Real, SVector, SerialArm, TwoLink};
 use std::fmt::Debug;
 
 /// An arm model the shell can run in either precision.
@@ -24,8 +29,8 @@ pub trait ArmModel<const N: usize, const D: usize>:
     fn cast_to<T: Real>(&self) -> Self::Cast<T>;
     /// A name for messages: `two_link` or `chain`.
     fn family(&self) -> &'static str;
-    /// Position limits of joint i, rad or m (±∞ where there is none).
-    fn position_limits(&self, i: usize) -> (f64, f64);
+    /// The limits of joint i as the model knows them (±∞ where there is none).
+    fn limits(&self, i: usize) -> Limits<f64>;
 }
 
 impl ArmModel<2, 2> for TwoLink<f64> {
@@ -36,8 +41,15 @@ impl ArmModel<2, 2> for TwoLink<f64> {
     fn family(&self) -> &'static str {
         "two_link"
     }
-    fn position_limits(&self, _: usize) -> (f64, f64) {
-        (f64::NEG_INFINITY, f64::INFINITY)
+    /// The paper gives none; armloop's defaults: ±2π rad, 10 rad/s, 1 000 N·m (the default
+    /// scenarios peak at 2.7 rad/s and 254 N·m).
+    fn limits(&self, _: usize) -> Limits<f64> {
+        Limits {
+            lower: -std::f64::consts::TAU,
+            upper: std::f64::consts::TAU,
+            velocity: 10.0,
+            effort: 1000.0,
+        }
     }
 }
 
@@ -49,9 +61,8 @@ impl<const N: usize, const D: usize> ArmModel<N, D> for Chain<f64, N> {
     fn family(&self) -> &'static str {
         "chain"
     }
-    fn position_limits(&self, i: usize) -> (f64, f64) {
-        let l = &self.links()[i].limits;
-        (l.lower, l.upper)
+    fn limits(&self, i: usize) -> Limits<f64> {
+        self.links()[i].limits
     }
 }
 
@@ -271,17 +282,23 @@ fn initial_joints_chain<const N: usize, const D: usize>(
             ),
         )
     })?;
-    within_limits::<Chain<f64, N>, N, D>(arm, &q).map_err(|m| err("start", m))?;
+    within_limits::<Chain<f64, N>, N, D>(arm, &q, &SVector::zeros())
+        .map_err(|m| err("start", m))?;
     Ok(q)
 }
 
 fn within_limits<A: ArmModel<N, D>, const N: usize, const D: usize>(
     arm: &A,
     q: &SVector<f64, N>,
+    margin: &SVector<f64, N>,
 ) -> Result<(), String> {
     for i in 0..N {
-        let (lo, hi) = arm.position_limits(i);
-        if q[i] < lo || q[i] > hi {
+        let Limits {
+            lower: lo,
+            upper: hi,
+            ..
+        } = arm.limits(i);
+        if q[i] < lo + margin[i] || q[i] > hi - margin[i] {
             return Err(format!(
                 "joint {} at {:.3} is outside its limits [{lo:.3}, {hi:.3}]",
                 i + 1,
@@ -302,19 +319,38 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
             sc: &Scenario,
             arms: Arms<A, N, D>,
         ) -> Self::Out {
+            // The controller in the precision it runs in, the safety layer and the clock.
+            match sc.controller.precision {
+                Precision::F64 => controller::<f64, A, N, D>(sc, &arms).map(|_| ())?,
+                Precision::F32 => controller::<f32, A, N, D>(sc, &arms).map(|_| ())?,
+            }
+            safety(sc, &arms)?;
+            resume(sc)?;
             if sc.arm.kind == ArmKind::TwoLink {
                 return sc.check_reachable_two_link();
             }
-            // Walk the reference at up to 2 000 points, following it by inverse kinematics
+            // Walk the reference's path at 2 000 points, following it by inverse kinematics
             // from the start: every point must be reached inside the joint limits and away
             // from a singularity (the singularity ratio of J at least a fifth of
-            // singular_ratio).
+            // singular_ratio). The path is covered once whatever the duration (a circle in one
+            // period, a line or quintic by its end), so the walk costs the same for any run,
+            // and each joint must clear its limits by the step it made since the last point,
+            // so the motion between points cannot leave them unseen.
             let traj = trajectory::<f64, D>(sc);
-            let samples = sc.ticks().clamp(1, 2000);
+            let span = match traj {
+                Trajectory::Hold { .. } => 0.0,
+                Trajectory::Circle { omega, .. } => {
+                    (std::f64::consts::TAU / omega).min(sc.duration)
+                }
+                Trajectory::Line { duration, .. } | Trajectory::Quintic { duration, .. } => {
+                    duration.min(sc.duration)
+                }
+            };
+            let samples = 2000u32;
             let min_ratio = 0.2 * sc.controller.singular_ratio;
             let mut q = arms.q0;
             for s in 0..=samples {
-                let t = sc.duration * s as f64 / samples as f64;
+                let t = span * f64::from(s) / f64::from(samples);
                 let x = traj.sample(t).x;
                 // 0.1 mm is enough to judge reach; near a singularity the damped steps are slow.
                 let Some(next) = inverse_kinematics(&arms.plant, &x, q, 1e-4) else {
@@ -326,8 +362,9 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                         ),
                     ));
                 };
+                let step = (next - q).abs();
                 q = next;
-                if let Err(m) = within_limits::<A, N, D>(&arms.plant, &q) {
+                if let Err(m) = within_limits::<A, N, D>(&arms.plant, &q, &step) {
                     return Err(err(
                         "trajectory",
                         format!(
@@ -446,11 +483,12 @@ pub fn trajectory<T: Real, const D: usize>(sc: &Scenario) -> Trajectory<T, D> {
     }
 }
 
-/// The controller of `sc` on its arms, in scalar `T`.
+/// The controller of `sc` on its arms, in scalar `T`, validated in `T`: a value that rounds
+/// out of range in f32 (k = 0.99999999 becomes 1) is an error naming its field.
 pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
-) -> Controller<T, A::Cast<T>, N, D> {
+) -> Result<Controller<T, A::Cast<T>, N, D>, ScenarioError> {
     let c = &sc.controller;
     let exact = c.law == LawKind::Exact;
     let jacobian = match (exact, &sc.jacobian_error, &arms.believed) {
@@ -470,19 +508,30 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         kp: vn(&p.kp.values("", N).unwrap_or(vec![0.0; N])),
         kv: vn(&p.kv.values("", N).unwrap_or(vec![0.0; N])),
     });
-    Controller {
+    let config = ControllerConfig {
         model: arms.model.cast_to::<T>(),
         jacobian,
         law: sc.law(),
         gains: sc.gains(),
         posture,
         inverse: sc.inverse(),
-        torque_limit: c
-            .torque_limit
-            .as_ref()
-            .and_then(|t| t.values("", N).ok())
-            .map(|v| vn(&v)),
-    }
+        torque_limit: Some(match &c.torque_limit {
+            Some(t) => vn(&t.values("controller.torque_limit", N)?),
+            None => safety_limits(sc, arms)?.torque.map(T::lit),
+        }),
+    };
+    Controller::try_new(config).map_err(|e| config_error(e, sc.controller.precision))
+}
+
+/// A [`ConfigError`] from the no_std core as a scenario error on the same dotted field.
+pub fn config_error(e: ConfigError, precision: Precision) -> ScenarioError {
+    err(
+        e.field,
+        format!(
+            "{} (checked in {precision:?}, the precision it runs in)",
+            e.reason
+        ),
+    )
 }
 
 /// The identity of an arm model on the wire: FNV-1a over its shape and every parameter (its
@@ -495,4 +544,75 @@ pub fn arm_id<A: Debug, const N: usize, const D: usize>(arm: &A) -> u64 {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     h
+}
+
+/// The joint limits of the safety layer: the scenario's `[safety]` values, else the arm's.
+pub fn safety_limits<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+) -> Result<JointLimits<f64, N>, ScenarioError> {
+    let spec = &sc.safety;
+    let pick = |field: &str,
+                given: &Option<crate::scenario::Many>,
+                from_arm: &dyn Fn(Limits<f64>) -> f64|
+     -> Result<SVector<f64, N>, ScenarioError> {
+        let v = match given {
+            Some(m) => m.values(field, N)?,
+            None => (0..N).map(|i| from_arm(arms.plant.limits(i))).collect(),
+        };
+        Ok(SVector::from_fn(|i, _| v[i]))
+    };
+    let torque = pick("safety.torque", &spec.torque, &|l| l.effort)?;
+    if let Some(i) = torque.iter().position(|t| !t.is_finite()) {
+        return Err(err(
+            "safety.torque",
+            format!(
+                "joint {} has no effort limit in the URDF; give one here",
+                i + 1
+            ),
+        ));
+    }
+    let torque_rate = match &spec.torque_rate {
+        Some(m) => {
+            let v = m.values("safety.torque_rate", N)?;
+            SVector::from_fn(|i, _| v[i])
+        }
+        None => torque / 0.01,
+    };
+    Ok(JointLimits {
+        lower: pick("safety.lower", &spec.lower, &|l| l.lower)?,
+        upper: pick("safety.upper", &spec.upper, &|l| l.upper)?,
+        velocity: pick("safety.velocity", &spec.velocity, &|l| l.velocity)?,
+        torque,
+        torque_rate,
+    })
+}
+
+/// The safety layer of `sc` (plant side, f64), validated.
+pub fn safety<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+) -> Result<Safety<f64, N>, ScenarioError> {
+    let spec = &sc.safety;
+    let damping = sc.safe_stop_damping()?;
+    let rt = &sc.realtime;
+    let config = SafetyConfig {
+        limits: safety_limits(sc, arms)?,
+        dt: sc.dt(),
+        lowpass_hz: spec.lowpass_hz,
+        reflex: spec.reflex.then_some(Reflex {
+            ratio: spec.reflex_ratio,
+            ticks: spec.reflex_ticks,
+            ..Reflex::default()
+        }),
+        damping: SVector::from_fn(|i, _| damping[i]),
+        max_misses: u32::try_from(rt.max_consecutive_misses).unwrap_or(u32::MAX),
+        rearm_ticks: u32::try_from(rt.rearm_ticks).unwrap_or(u32::MAX),
+    };
+    Safety::try_new(config).map_err(|e| config_error(e, Precision::F64))
+}
+
+/// The reference clock of `sc`.
+pub fn resume(sc: &Scenario) -> Result<Resume, ScenarioError> {
+    Resume::try_new(sc.dt(), sc.safety.rearm_ramp).map_err(|e| config_error(e, Precision::F64))
 }

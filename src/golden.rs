@@ -60,7 +60,8 @@ impl Visit for Write1<'_> {
         } else {
             ("", "Config".to_string(), "Tick".to_string())
         };
-        let ctl = arms::controller::<f32, A, N, D>(sc, &arms);
+        let ctl = arms::controller::<f32, A, N, D>(sc, &arms).map_err(|e| e.to_string())?;
+        let ctl = ctl.config();
         let lambda = match ctl.law {
             Law::Paper(p) => p.relaxation,
             Law::ComputedTorque(_) => 0.0,
@@ -89,14 +90,13 @@ impl Visit for Write1<'_> {
             bits(&[ctl.inverse.damping]),
         );
         let mut p = plant(sc, &arms);
-        let mut c = scenario_controller::<f32, A, N, D>(sc, &arms);
-        let traj = arms::trajectory::<f32, D>(sc);
+        let mut c = scenario_controller::<f32, A, N, D>(sc, &arms).map_err(|e| e.to_string())?;
         let _ = writeln!(s, "const {name}: [{tick_ty}; {TICKS}] = [");
         for _ in 0..TICKS {
             let m = p.measure().map_err(|e| e.to_string())?;
-            let (cmd, out) = c.step(&m);
+            let (cmd, out) = c.step(&m, false);
             let mf = m.cast::<f32>();
-            let r = traj.sample(mf.t);
+            let r = *c.last_reference().ok_or("no reference")?;
             let mut mv = vec![mf.t];
             for v in [&mf.q, &mf.qd, &mf.qdd] {
                 mv.extend_from_slice(v.as_slice());

@@ -1,4 +1,5 @@
 //! What a run writes: the per-tick CSV, `summary.json` and the error plot, for any arm.
+use armloop_controller::Flags;
 use armloop_plant::{RunResult, Status, TickRecord};
 use armloop_shared::task_error;
 use serde::Serialize;
@@ -96,6 +97,69 @@ pub struct Log {
     pub rows: Vec<Row>,
     /// Ok, or where it diverged.
     pub status: Status,
+    /// What the safety layer counted, where one ran.
+    pub safety: Option<SafetyReport>,
+}
+
+/// The safety layer's counters at the end of a run, and the cause of a safe stop still held.
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq, Eq)]
+pub struct SafetyReport {
+    /// The counters.
+    #[serde(flatten)]
+    pub counts: SafetyCountsReport,
+    /// The cause of the safe stop at the end of the run, if it was in one.
+    pub stopped_by: Option<&'static str>,
+}
+
+/// [`armloop_controller::safety::SafetyCounts`], serialisable.
+#[derive(Clone, Copy, Debug, Default, Serialize, PartialEq, Eq)]
+pub struct SafetyCountsReport {
+    /// Commands rejected (non-finite or over the torque limit).
+    pub rejected: u64,
+    /// Samples without an acceptable command.
+    pub held: u64,
+    /// Longest run of them.
+    pub longest_miss_run: u64,
+    /// Samples the rate limit changed.
+    pub rate_limited: u64,
+    /// Samples the torque clip changed.
+    pub clipped: u64,
+    /// Entries into the safe stop.
+    pub safe_stops: u64,
+    /// … by the divergence reflex.
+    pub reflex_trips: u64,
+    /// … by a position or velocity limit.
+    pub limit_trips: u64,
+    /// Samples in the safe stop.
+    pub safe_stop_ticks: u64,
+    /// Re-arms.
+    pub rearms: u64,
+}
+
+impl SafetyReport {
+    /// From the layer's state.
+    pub fn of<const N: usize>(s: &armloop_controller::safety::SafetyState<f64, N>) -> Self {
+        use armloop_controller::safety::Mode;
+        let c = s.counts;
+        Self {
+            counts: SafetyCountsReport {
+                rejected: c.rejected,
+                held: c.held,
+                longest_miss_run: c.longest_miss_run,
+                rate_limited: c.rate_limited,
+                clipped: c.clipped,
+                safe_stops: c.safe_stops,
+                reflex_trips: c.reflex_trips,
+                limit_trips: c.limit_trips,
+                safe_stop_ticks: c.safe_stop_ticks,
+                rearms: c.rearms,
+            },
+            stopped_by: match s.mode {
+                Mode::Armed => None,
+                Mode::SafeStop(cause) => Some(cause.name()),
+            },
+        }
+    }
 }
 
 impl Log {
@@ -106,6 +170,7 @@ impl Log {
             d: D,
             rows: run.records.iter().map(Row::of).collect(),
             status: run.status,
+            safety: None,
         }
     }
 }
@@ -138,8 +203,27 @@ pub struct Summary {
     pub orientation: Option<AxisSummary>,
     /// Largest |τ| per joint, N·m.
     pub max_abs_tau: Vec<f64>,
-    /// Ticks with each controller flag: singular, saturated, fallback.
+    /// Ticks with each controller and safety flag.
     pub flagged_ticks: FlagCounts,
+    /// The first safe stop, if there was one: when, why and how far the arm went after it.
+    pub safe_stop: Option<SafeStopSummary>,
+    /// The safety layer's counters.
+    pub safety: Option<SafetyReport>,
+}
+
+/// The first safe stop of a run.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct SafeStopSummary {
+    /// When it began, s.
+    pub t: f64,
+    /// Why, if the run ended in it (a stop for misses that re-armed has none).
+    pub cause: Option<&'static str>,
+    /// Largest distance of the tip's position from where it was when the stop began, m.
+    pub moved_m: f64,
+    /// Largest joint excursion from where the stop began, rad (or m).
+    pub moved_joint: f64,
+    /// Largest distance of the tip from where it was at t = 0 up to the end of the run, m.
+    pub moved_from_start_m: f64,
 }
 
 /// How many ticks carried each flag.
@@ -147,10 +231,20 @@ pub struct Summary {
 pub struct FlagCounts {
     /// Ĵ damped near a singularity.
     pub singular: u64,
-    /// Torque clipped.
+    /// Torque clipped (by the controller or the safety layer).
     pub saturated: u64,
     /// Fallback output after a non-finite input or output.
     pub fallback: u64,
+    /// The safety layer's rate limit changed the torque.
+    pub rate_limited: u64,
+    /// The safety layer rejected the command.
+    pub rejected: u64,
+    /// No acceptable command: the last torque was held.
+    pub held: u64,
+    /// The safe stop held the arm.
+    pub safe_stop: u64,
+    /// The reference was paused for the plant's safe stop.
+    pub paused: u64,
 }
 
 /// Settling band: 2 % of the initial error norm, or 1 mm when the run starts on the reference.
@@ -249,13 +343,28 @@ pub fn summarize(name: &str, run: &Log) -> Summary {
         for (m, tau) in max_abs_tau.iter_mut().zip(r.tau.iter()) {
             *m = m.max(tau.abs());
         }
-        flags.singular += u64::from(r.flags & 1 != 0);
-        flags.saturated += u64::from(r.flags & 2 != 0);
-        flags.fallback += u64::from(r.flags & 16 != 0);
+        let has = |f: Flags| u64::from(Flags(r.flags).contains(f));
+        flags.singular += has(Flags::SINGULAR);
+        flags.saturated += has(Flags::SATURATED);
+        flags.fallback += has(Flags::FALLBACK);
+        flags.rate_limited += has(Flags::RATE_LIMITED);
+        flags.rejected += has(Flags::REJECTED);
+        flags.held += has(Flags::HELD);
+        flags.safe_stop += has(Flags::SAFE_STOP);
+        flags.paused += has(Flags::PAUSED);
     }
-    let (status, ok) = match run.status {
-        Status::Ok => ("ok".to_string(), true),
-        Status::Diverged(d) => (d.to_string(), false),
+    let safe_stop = safe_stop_summary(run);
+    let (status, ok) = match (run.status, &safe_stop) {
+        (Status::Diverged(d), _) => (d.to_string(), false),
+        (Status::Ok, Some(s)) if s.cause.is_some() => (
+            format!(
+                "safe stop at t = {:.3} s: {}",
+                s.t,
+                s.cause.unwrap_or_default()
+            ),
+            false,
+        ),
+        (Status::Ok, _) => ("ok".to_string(), true),
     };
     Summary {
         name: name.into(),
@@ -267,7 +376,45 @@ pub fn summarize(name: &str, run: &Log) -> Summary {
         orientation,
         max_abs_tau,
         flagged_ticks: flags,
+        safe_stop,
+        safety: run.safety,
     }
+}
+
+fn safe_stop_summary(run: &Log) -> Option<SafeStopSummary> {
+    let first = run
+        .rows
+        .iter()
+        .position(|r| Flags(r.flags).contains(Flags::SAFE_STOP))?;
+    let p = run.d.min(3);
+    let dist = |a: &[f64], b: &[f64], n: usize| {
+        a.iter()
+            .zip(b)
+            .take(n)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let at = &run.rows[first];
+    let start = &run.rows[0];
+    let after = &run.rows[first..];
+    Some(SafeStopSummary {
+        t: at.t,
+        cause: run.safety.and_then(|s| s.stopped_by),
+        moved_m: after
+            .iter()
+            .map(|r| dist(&r.x, &at.x, p))
+            .fold(0.0, f64::max),
+        moved_joint: after
+            .iter()
+            .flat_map(|r| r.q.iter().zip(&at.q).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max),
+        moved_from_start_m: run
+            .rows
+            .iter()
+            .map(|r| dist(&r.x, &start.x, p))
+            .fold(0.0, f64::max),
+    })
 }
 
 /// Writes the per-tick CSV: t, q1…, qd1…, qdd1…, x1…, xd1…, xdd1…, xref1…, e1…, e_norm, tau1…,

@@ -73,6 +73,9 @@ pub struct Scenario {
     /// Deadline policy of the two-process loop.
     #[serde(default)]
     pub realtime: RealtimeSpec,
+    /// The safety layer between the controller and the arm.
+    #[serde(default)]
+    pub safety: SafetySpec,
     /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
     #[serde(skip)]
     pub urdf: Option<armloop_urdf::UrdfArm>,
@@ -106,6 +109,59 @@ impl Default for RealtimeSpec {
         }
     }
 }
+
+/// The safety layer (`armloop_controller::safety`), on the plant's side of `sim` and `run`.
+/// Every limit is one value per joint or one for all; absent, it comes from the URDF's
+/// `<limit>` (for the paper's arm: ±2π rad, 10 rad/s, 1 000 N·m).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetySpec {
+    /// Lowest joint positions, rad or m.
+    pub lower: Option<Many>,
+    /// Highest joint positions, rad or m.
+    pub upper: Option<Many>,
+    /// Joint speed limits, rad/s or m/s.
+    pub velocity: Option<Many>,
+    /// Torque limits, N·m: commands beyond them are rejected, torques are clipped to them.
+    /// The controller clips to them too unless `controller.torque_limit` says otherwise.
+    pub torque: Option<Many>,
+    /// Torque-rate limits, N·m/s. Default: the torque limit per 10 ms.
+    pub torque_rate: Option<Many>,
+    /// Cut-off of a first-order low-pass on the torque, Hz (absent: none).
+    pub lowpass_hz: Option<f64>,
+    /// The divergence reflex on or off.
+    pub reflex: bool,
+    /// Growth ratio per sample that trips the reflex.
+    pub reflex_ratio: f64,
+    /// Samples in a row at that ratio that trip it.
+    pub reflex_ticks: u32,
+    /// Seconds over which the controller blends out the error at a re-arm.
+    pub rearm_ramp: f64,
+}
+
+impl Default for SafetySpec {
+    fn default() -> Self {
+        Self {
+            lower: None,
+            upper: None,
+            velocity: None,
+            torque: None,
+            torque_rate: None,
+            lowpass_hz: None,
+            reflex: true,
+            reflex_ratio: 0.9,
+            reflex_ticks: 5,
+            rearm_ramp: 0.5,
+        }
+    }
+}
+
+/// The longest run, s (24 h).
+pub const MAX_DURATION: f64 = 86_400.0;
+/// The highest control rate, Hz.
+pub const MAX_CONTROL_HZ: f64 = 20_000.0;
+/// The most RK4 substeps per period.
+pub const MAX_SUBSTEPS: u32 = 1_000;
 
 fn default_name() -> String {
     "scenario".into()
@@ -636,9 +692,30 @@ impl Scenario {
             ));
         }
         pos("duration", self.duration)?;
+        if self.duration > MAX_DURATION {
+            return Err(err(
+                "duration",
+                format!("must be <= {MAX_DURATION} s (24 h), got {}", self.duration),
+            ));
+        }
         pos("rates.control_hz", self.rates.control_hz)?;
-        if self.rates.substeps == 0 {
-            return Err(err("rates.substeps", "must be >= 1"));
+        if self.rates.control_hz > MAX_CONTROL_HZ {
+            return Err(err(
+                "rates.control_hz",
+                format!(
+                    "must be <= {MAX_CONTROL_HZ} Hz, got {}",
+                    self.rates.control_hz
+                ),
+            ));
+        }
+        if self.rates.substeps == 0 || self.rates.substeps > MAX_SUBSTEPS {
+            return Err(err(
+                "rates.substeps",
+                format!("must be in 1..={MAX_SUBSTEPS}, got {}", self.rates.substeps),
+            ));
+        }
+        if self.ticks() == 0 {
+            return Err(err("duration", "is shorter than one control period"));
         }
         let a = &self.arm;
         pos("arm.m1", a.m1)?;
@@ -897,11 +974,54 @@ impl Scenario {
                 ),
             ));
         }
-        if r.max_consecutive_misses == 0 {
-            return Err(err("realtime.max_consecutive_misses", "must be >= 1"));
+        if !(1..=1_000_000).contains(&r.max_consecutive_misses) {
+            return Err(err(
+                "realtime.max_consecutive_misses",
+                "must be in 1..=1000000",
+            ));
         }
-        if r.rearm_ticks == 0 {
-            return Err(err("realtime.rearm_ticks", "must be >= 1"));
+        if !(1..=1_000_000).contains(&r.rearm_ticks) {
+            return Err(err("realtime.rearm_ticks", "must be in 1..=1000000"));
+        }
+        let sf = &self.safety;
+        if let Some(f) = sf.lowpass_hz {
+            if !(f.is_finite() && f > 0.0 && f <= 0.5 * self.rates.control_hz) {
+                return Err(err(
+                    "safety.lowpass_hz",
+                    format!("must be in (0, control_hz / 2], got {f}"),
+                ));
+            }
+        }
+        if !(sf.reflex_ratio.is_finite() && sf.reflex_ratio > 0.0) {
+            return Err(err("safety.reflex_ratio", "must be finite and > 0"));
+        }
+        if !(1..=10_000).contains(&sf.reflex_ticks) {
+            return Err(err("safety.reflex_ticks", "must be in 1..=10000"));
+        }
+        if !(sf.rearm_ramp.is_finite() && sf.rearm_ramp > 0.0 && sf.rearm_ramp <= 60.0) {
+            return Err(err("safety.rearm_ramp", "must be in (0, 60] s"));
+        }
+        for (f, m) in [("safety.lower", &sf.lower), ("safety.upper", &sf.upper)] {
+            if let Some(m) = m {
+                for v in m.values(f, n)? {
+                    if v.is_nan() {
+                        return Err(err(f, "must not be NaN"));
+                    }
+                }
+            }
+        }
+        for (f, m) in [
+            ("safety.velocity", &sf.velocity),
+            ("safety.torque", &sf.torque),
+            ("safety.torque_rate", &sf.torque_rate),
+        ] {
+            if let Some(m) = m {
+                for v in m.values(f, n)? {
+                    if v.is_nan() || v <= 0.0 || (f != "safety.velocity" && !v.is_finite()) {
+                        return Err(err(f, format!("must be > 0 (finite for torques), got {v}")));
+                    }
+                }
+            }
         }
         for v in self.safe_stop_damping()? {
             nonneg("realtime.safe_stop_damping", v)?;
@@ -920,30 +1040,43 @@ impl Scenario {
     }
 
     /// Rejects a 2-link reference that leaves the workspace or comes within the margin of its
-    /// edge, naming the first time and point.
+    /// edge, from the range of |X| along its whole path, found analytically (so it costs the
+    /// same for any duration and cannot miss an excursion between ticks): a circle's full
+    /// ring, a segment's nearest point and its ends, a hold's point.
     pub(crate) fn check_reachable_two_link(&self) -> Result<(), ScenarioError> {
         let arm = self.plant_arm();
-        let traj = crate::arms::trajectory::<f64, 2>(self);
-        let dt = self.dt();
-        for k in 0..=self.ticks() {
-            let t = k as f64 * dt;
-            let x = traj.sample(t).x;
-            let clearance = arm.workspace_clearance(&x);
-            if clearance < self.workspace_margin {
-                return Err(err(
-                    "trajectory",
-                    format!(
-                        "reference at t = {t:.3} s, point ({:.3}, {:.3}) m, is {:.3} m from the \
-                         workspace edge ({:.1} <= |X| <= {:.1} m), less than workspace_margin = {} m",
-                        x[0],
-                        x[1],
-                        clearance,
-                        (arm.l1 - arm.l2).abs(),
-                        arm.l1 + arm.l2,
-                        self.workspace_margin
-                    ),
-                ));
+        let norm = |p: &[f64]| p.iter().take(2).map(|v| v * v).sum::<f64>().sqrt();
+        let (lo, hi) = match &self.trajectory {
+            TrajectorySpec::Hold { point, .. } => (norm(point), norm(point)),
+            TrajectorySpec::Circle { center, radius, .. } => {
+                let c = norm(center);
+                ((c - radius).abs(), c + radius)
             }
+            TrajectorySpec::Line { from, to, .. } | TrajectorySpec::Quintic { from, to, .. } => {
+                let d = [to[0] - from[0], to[1] - from[1]];
+                let dd = d[0] * d[0] + d[1] * d[1];
+                let s = if dd > 0.0 {
+                    (-(from[0] * d[0] + from[1] * d[1]) / dd).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let near = norm(&[from[0] + s * d[0], from[1] + s * d[1]]);
+                (near, norm(from).max(norm(to)))
+            }
+        };
+        let inner = (arm.l1 - arm.l2).abs();
+        let outer = arm.l1 + arm.l2;
+        let clearance = (lo - inner).min(outer - hi);
+        if clearance < self.workspace_margin {
+            return Err(err(
+                "trajectory",
+                format!(
+                    "the reference's path spans {lo:.3} <= |X| <= {hi:.3} m, which comes {clearance:.3} m \
+                     from the workspace edge ({inner:.1} <= |X| <= {outer:.1} m), less than \
+                     workspace_margin = {} m",
+                    self.workspace_margin
+                ),
+            ));
         }
         Ok(())
     }

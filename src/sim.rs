@@ -3,41 +3,79 @@
 use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::report::Log;
 use crate::scenario::{Precision, Scenario, ScenarioError};
-use armloop_controller::{Command, Controller, ControllerState, Trajectory};
+use armloop_controller::safety::{Mode, Safety, SafetyState};
+use armloop_controller::{
+    Command, Controller, ControllerState, Flags, Reference, Resume, ResumeState, Trajectory,
+};
 use armloop_plant::{run, Plant, TickOutput};
-use armloop_shared::{Measurement, Real, SerialArm};
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
 
-/// The controller of a scenario, in its configured precision, with its reference and state.
+/// The controller of a scenario, in its configured precision, with its reference clock and
+/// state.
 pub struct ScenarioController<T: Real, A, const N: usize, const D: usize> {
     controller: Controller<T, A, N, D>,
     trajectory: Trajectory<T, D>,
+    resume: Resume,
+    clock: ResumeState<T, D>,
     state: ControllerState<T, N>,
+    last_reference: Option<Reference<T, D>>,
 }
 
 impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
     ScenarioController<T, A, N, D>
 {
-    /// Builds it from a controller and the scenario's reference.
-    pub fn new(controller: Controller<T, A, N, D>, trajectory: Trajectory<T, D>) -> Self {
+    /// Builds it from a controller, the scenario's reference and its clock.
+    pub fn new(
+        controller: Controller<T, A, N, D>,
+        trajectory: Trajectory<T, D>,
+        resume: Resume,
+    ) -> Self {
         Self {
             controller,
             trajectory,
+            resume,
+            clock: ResumeState::default(),
             state: ControllerState::new(),
+            last_reference: None,
         }
     }
 
-    /// One step on an f64 measurement: cast in, step, cast out.
+    /// One step on an f64 measurement: cast in, step, cast out. `safe_stop`: the plant reports
+    /// its safe stop (the reference pauses, and resumes without a bump when it clears).
     #[inline]
-    pub fn step(&mut self, m: &Measurement<f64, N, D>) -> (Command<T, N>, TickOutput<f64, N, D>) {
+    pub fn step(
+        &mut self,
+        m: &Measurement<f64, N, D>,
+        safe_stop: bool,
+    ) -> (Command<T, N>, TickOutput<f64, N, D>) {
         let mc = m.cast::<T>();
-        let r = self.trajectory.sample(mc.t);
-        let cmd = self.controller.step(&mut self.state, &mc, &r);
+        let (r, paused) = self.resume.reference(
+            &mut self.clock,
+            &self.trajectory,
+            &mc.x,
+            &mc.xd,
+            &mc.xdd,
+            safe_stop,
+        );
+        let mut cmd = self.controller.step(&mut self.state, &mc, &r);
+        cmd.flags.insert(paused);
+        self.last_reference = Some(r);
         let out = TickOutput {
             tau: cmd.tau.map(|x| x.to_f64()),
             flags: cmd.flags.bits(),
             reference: r.x.map(|x| x.to_f64()),
         };
         (cmd, out)
+    }
+
+    /// The reference the last step tracked.
+    pub fn last_reference(&self) -> Option<&Reference<T, D>> {
+        self.last_reference.as_ref()
+    }
+
+    /// The reference clock.
+    pub fn clock(&self) -> &ResumeState<T, D> {
+        &self.clock
     }
 
     /// The controller's counters.
@@ -55,11 +93,66 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
 pub fn scenario_controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
-) -> ScenarioController<T, A::Cast<T>, N, D> {
-    ScenarioController::new(
-        arms::controller::<T, A, N, D>(sc, arms),
+) -> Result<ScenarioController<T, A::Cast<T>, N, D>, ScenarioError> {
+    Ok(ScenarioController::new(
+        arms::controller::<T, A, N, D>(sc, arms)?,
         arms::trajectory(sc),
-    )
+        arms::resume(sc)?,
+    ))
+}
+
+/// The plant's safety layer with its state: what stands between any command and the arm, in
+/// `sim` and in the plant process alike.
+pub struct Guard<A, const N: usize> {
+    arm: A,
+    safety: Safety<f64, N>,
+    state: SafetyState<f64, N>,
+}
+
+impl<A, const N: usize> Guard<A, N> {
+    /// The torque to apply for `command` (None: none arrived in time), and the layer's flags.
+    #[inline]
+    pub fn apply<const D: usize>(
+        &mut self,
+        m: &Measurement<f64, N, D>,
+        command: Option<&SVector<f64, N>>,
+    ) -> (SVector<f64, N>, Flags)
+    where
+        A: SerialArm<f64, N, D>,
+    {
+        let g = self.arm.gravity(&m.q);
+        let out = self
+            .safety
+            .process(&mut self.state, &m.q, &m.qd, &g, command);
+        (out.tau, out.flags)
+    }
+
+    /// The layer for `arm` (its gravity model drives the safe stop).
+    pub fn new(arm: A, safety: Safety<f64, N>) -> Self {
+        Self {
+            arm,
+            safety,
+            state: SafetyState::new(),
+        }
+    }
+
+    /// True while the safe stop holds the arm.
+    pub fn safe_stop(&self) -> bool {
+        self.state.mode != Mode::Armed
+    }
+
+    /// The layer's state (mode, counters).
+    pub fn state(&self) -> &SafetyState<f64, N> {
+        &self.state
+    }
+}
+
+/// The safety layer of `sc` on its plant arm.
+pub fn guard<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+) -> Result<Guard<A, N>, ScenarioError> {
+    Ok(Guard::new(arms.plant, arms::safety(sc, arms)?))
 }
 
 /// A new plant for `sc`, at rest at its start point.
@@ -73,21 +166,31 @@ pub fn plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
 fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
-) -> Log {
+) -> Result<Log, ScenarioError> {
     let mut p = plant(sc, arms);
-    let mut c = scenario_controller::<T, A, N, D>(sc, arms);
-    Log::of(&run(&mut p, sc.ticks(), |m| c.step(m).1))
+    let mut c = scenario_controller::<T, A, N, D>(sc, arms)?;
+    let mut guard = guard(sc, arms)?;
+    let result = run(&mut p, sc.ticks(), |m| {
+        let (_, mut out) = c.step(m, guard.safe_stop());
+        let (tau, flags) = guard.apply(m, Some(&out.tau));
+        out.tau = tau;
+        out.flags |= flags.bits();
+        out
+    });
+    let mut log = Log::of(&result);
+    log.safety = Some(crate::report::SafetyReport::of(guard.state()));
+    Ok(log)
 }
 
 struct Simulate;
 
 impl Visit for Simulate {
-    type Out = Log;
+    type Out = Result<Log, ScenarioError>;
     fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
         self,
         sc: &Scenario,
         arms: Arms<A, N, D>,
-    ) -> Log {
+    ) -> Self::Out {
         match sc.controller.precision {
             Precision::F64 => run_typed::<f64, A, N, D>(sc, &arms),
             Precision::F32 => run_typed::<f32, A, N, D>(sc, &arms),
@@ -97,7 +200,7 @@ impl Visit for Simulate {
 
 /// Runs the scenario offline.
 pub fn simulate(sc: &Scenario) -> Result<Log, ScenarioError> {
-    arms::dispatch(sc, Simulate)
+    arms::dispatch(sc, Simulate)?
 }
 
 /// The joint angles at rest where the scenario starts.

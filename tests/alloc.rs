@@ -41,16 +41,18 @@ fn count<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: us
     label: &str,
 ) -> u64 {
     let mut plant = armloop::sim::plant(sc, arms);
-    let mut ctl = armloop::sim::scenario_controller::<T, A, N, D>(sc, arms);
+    let mut ctl = armloop::sim::scenario_controller::<T, A, N, D>(sc, arms).unwrap();
+    let mut guard = armloop::sim::guard(sc, arms).unwrap();
     // Warm up once: any lazy initialisation happens here, before the loop is measured.
     let m = plant.measure().unwrap();
-    let (_, out) = ctl.step(&m);
-    plant.advance(&out.tau).unwrap();
+    let (_, out) = ctl.step(&m, false);
+    plant.advance(&guard.apply(&m, Some(&out.tau)).0).unwrap();
     let before = allocations();
+    // The control path: the controller with its reference clock, then the safety layer.
     for _ in 0..10_000 {
         let m = plant.measure().unwrap();
-        let (_, out) = ctl.step(&m);
-        plant.advance(&out.tau).unwrap();
+        let (_, out) = ctl.step(&m, guard.safe_stop());
+        plant.advance(&guard.apply(&m, Some(&out.tau)).0).unwrap();
     }
     let during = allocations() - before;
     assert_eq!(ctl.state().steps, 10_001, "{label}");

@@ -67,7 +67,8 @@ fn loop_radius(sc: &Scenario) -> f64 {
             sc: &Scenario,
             arms: Arms<A, N, D>,
         ) -> f64 {
-            let ctl = arms::controller::<f64, A, N, D>(sc, &arms);
+            let ctl = arms::controller::<f64, A, N, D>(sc, &arms).unwrap();
+            let ctl = ctl.config();
             let q = arms.q0;
             let z = armloop_shared::SVector::<f64, N>::zeros();
             let terms = armloop_shared::SerialArm::<f64, N, D>::terms(&ctl.model, &q, &z);
@@ -135,7 +136,18 @@ fn the_matrix_stability_test_predicts_the_panda() {
             assert!((rho - e).abs() < 1e-9, "{name}: ρ = {rho}");
         }
         let stable = rho < 1.0;
-        let ok = log.status == Status::Ok && p < 1e-2;
+        let summary = armloop::report::summarize(name, &log);
+        let ok = summary.ok && p < 1e-2;
+        if !stable {
+            // The unstable loop ends in the safety layer's safe stop, not in a divergence.
+            assert_eq!(log.status, Status::Ok, "{name}");
+            let stop = summary.safe_stop.expect("a safe stop");
+            assert_eq!(stop.cause, Some("divergence reflex"), "{name}");
+            println!(
+                "{name}: {}, tip moved {:.3} m after it",
+                summary.status, stop.moved_m
+            );
+        }
         assert_eq!(
             stable, ok,
             "{name}: ρ = {rho}, but the run is {:?} with RMS {p:e}",

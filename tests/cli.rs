@@ -76,9 +76,31 @@ fn sim_writes_csv_summary_and_plot() {
 }
 
 #[test]
-fn a_diverging_run_reports_where_and_exits_cleanly() {
+fn the_literal_law_ends_in_the_reflex_safe_stop() {
     let dir = tempfile::tempdir().unwrap();
     let text = GOOD.replace("law = \"paper\"", "law = \"paper\"\nliteral = true");
+    let sc = write(dir.path(), "lit.toml", &text);
+    let out = dir.path().join("out");
+    let (code, stdout, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("safe stop at t = "), "{stdout}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["ok"], false);
+    assert_eq!(s["safe_stop"]["cause"], "divergence reflex");
+    assert_eq!(s["safety"]["reflex_trips"], 1);
+    assert!(s["safe_stop"]["t"].as_f64().unwrap() < 0.1, "{s}");
+    // Every tick after the trip is the safe stop, and the run stays finite to its end.
+    assert!(s["flagged_ticks"]["safe_stop"].as_u64().unwrap() > 100);
+}
+
+#[test]
+fn a_diverging_run_reports_where_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    // With the reflex off and the limits opened wide, the literal law diverges. (With the
+    // reflex off and the default limits, the rate limit holds it in a bounded limit cycle.)
+    let text = GOOD.replace("law = \"paper\"", "law = \"paper\"\nliteral = true")
+        + "\n[safety]\nreflex = false\ntorque = 1e12\ntorque_rate = 1e15\nvelocity = 1e9\n";
     let sc = write(dir.path(), "div.toml", &text);
     let out = dir.path().join("out");
     let (code, stdout, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);

@@ -66,7 +66,7 @@ fn exact_law_gives_the_linear_error_dynamics() {
 }
 
 #[test]
-fn literal_paper_law_is_stable_at_k_0_4_and_diverges_at_k_0_6() {
+fn literal_paper_law_is_stable_at_k_0_4_and_the_reflex_stops_it_at_k_0_6() {
     let ctl = "law = \"paper\"\nliteral = true\nkp = [100.0, 100.0]\nkv = [20.0, 20.0]";
     let stable = scenario(ctl, "kind = \"scalar\"\nk = 0.4", CIRCLE, 3.0);
     let (t, e, status) = errors(&stable);
@@ -75,13 +75,33 @@ fn literal_paper_law_is_stable_at_k_0_4_and_diverges_at_k_0_6() {
 
     let unstable = scenario(ctl, "kind = \"scalar\"\nk = 0.6", CIRCLE, 3.0);
     let run = simulate(&unstable).unwrap();
-    match run.status {
-        // g = 1/(1 − 0.6) = 2.5: the acceleration error grows by 1.5× per sample.
-        Status::Diverged(d) => assert!(d.t < 0.2, "diverged only at {} s", d.t),
-        Status::Ok => panic!("literal law at k = 0.6 did not diverge"),
-    }
+    // g = 1/(1 − 0.6) = 2.5: the acceleration error would grow by 1.5× per sample; the
+    // divergence reflex sees the Nyquist-rate growth and the safety layer stops the arm.
+    assert_eq!(
+        run.status,
+        Status::Ok,
+        "the run diverged instead of stopping"
+    );
     let s = summarize("unstable", &run);
-    assert!(!s.ok && s.status.starts_with("diverged at t = "));
+    let stop = s.safe_stop.expect("a safe stop");
+    assert!(
+        !s.ok && s.status.starts_with("safe stop at t = "),
+        "{}",
+        s.status
+    );
+    assert_eq!(stop.cause, Some("divergence reflex"));
+    assert!(stop.t < 0.05, "the reflex tripped only at {} s", stop.t);
+    // How far the arm went: the tip of this 6 m arm coasts about 0.5 m after the trip (README).
+    assert!(stop.moved_m < 1.0 && stop.moved_joint < 0.2, "{stop:?}");
+    // After the trip the safe stop holds to the end: the arm comes to rest.
+    let last = run.rows.last().unwrap();
+    assert!(last.qd.iter().all(|v| v.abs() < 1e-2), "{:?}", last.qd);
+    // A stable literal law (k = 0.4) was not touched by the reflex.
+    assert!(simulate(&stable)
+        .unwrap()
+        .rows
+        .iter()
+        .all(|r| r.flags & (1 << 8) == 0));
     // No record after the blow-up holds a non-finite number.
     assert!(run.rows.iter().all(|r| {
         [&r.q, &r.qd, &r.qdd, &r.x, &r.xd, &r.xdd, &r.tau]

@@ -1,7 +1,7 @@
 //! Feedback linearisation around a law: τ = M p + h, with guards, limits and flags.
 use crate::{
-    ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, Reference,
-    StepError,
+    ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, PaperLaw,
+    Reference, StepError,
 };
 use armloop_shared::{Kinematics, Measurement, Real, SVector, SerialArm};
 
@@ -72,13 +72,13 @@ impl<T: Real, const N: usize> Posture<T, N> {
         let ok = |v: &SVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
         if !self.q0.iter().all(|x| x.is_finite()) {
             return Err(ConfigError {
-                field: "posture.q0",
+                field: "controller.posture.q0",
                 reason: "must be finite",
             });
         }
         if !ok(&self.kp) || !ok(&self.kv) {
             return Err(ConfigError {
-                field: "posture.kp",
+                field: "controller.posture.kp",
                 reason: "gains must be finite and >= 0",
             });
         }
@@ -92,10 +92,9 @@ impl<T: Real, const N: usize> Posture<T, N> {
     }
 }
 
-/// A task-space controller on `N` joints and `D` task dimensions: a dynamics model (M, h), a
-/// Jacobian estimate from a kinematics model `K`, a law, its gains and, for N > D, a posture.
+/// Everything a [`Controller`] is made of; [`Controller::try_new`] validates it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
+pub struct ControllerConfig<T: Real, A, const N: usize, const D: usize, K = A> {
     /// The dynamics model M(q), h(q, q̇) the controller linearises with.
     pub model: A,
     /// The controller's Ĵ.
@@ -112,12 +111,8 @@ pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
     pub torque_limit: Option<SVector<T, N>>,
 }
 
-impl<T: Real, A, K, const N: usize, const D: usize> Controller<T, A, N, D, K>
-where
-    A: SerialArm<T, N, D>,
-    K: Kinematics<T, N, D>,
-{
-    /// A controller with the default guarded inverse, no posture and no torque limits.
+impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D, K> {
+    /// A configuration with the default guarded inverse, no posture and no torque limits.
     pub fn new(model: A, jacobian: JacobianModel<T, K>, law: Law<T>, gains: Gains<T, D>) -> Self {
         Self {
             model,
@@ -130,7 +125,8 @@ where
         }
     }
 
-    /// Checks every configuration value.
+    /// Checks every value, in the precision `T` it will run in; the error names the field as
+    /// the scenario file does.
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.gains.validate()?;
         self.jacobian.validate()?;
@@ -144,12 +140,39 @@ where
         if let Some(limit) = &self.torque_limit {
             if !limit.iter().all(|l| l.is_finite() && *l > T::zero()) {
                 return Err(ConfigError {
-                    field: "torque_limit",
+                    field: "controller.torque_limit",
                     reason: "limits must be finite and > 0",
                 });
             }
         }
         Ok(())
+    }
+}
+
+/// A task-space controller on `N` joints and `D` task dimensions: a dynamics model (M, h), a
+/// Jacobian estimate from a kinematics model `K`, a law, its gains and, for N > D, a posture.
+///
+/// Its configuration is private and validated once, in [`Controller::try_new`]: a controller
+/// that exists is one that can run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
+    config: ControllerConfig<T, A, N, D, K>,
+}
+
+impl<T: Real, A, K, const N: usize, const D: usize> Controller<T, A, N, D, K>
+where
+    A: SerialArm<T, N, D>,
+    K: Kinematics<T, N, D>,
+{
+    /// Validates `config` (see [`ControllerConfig::validate`]).
+    pub fn try_new(config: ControllerConfig<T, A, N, D, K>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        Ok(Self { config })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig<T, A, N, D, K> {
+        &self.config
     }
 
     /// One control step: the torque for measurement `m` and reference `r`.
@@ -172,7 +195,7 @@ where
             }
             None => self.linearise(m, r),
         };
-        if let Some(limit) = &self.torque_limit {
+        if let Some(limit) = &self.config.torque_limit {
             let clipped = cmd.tau.zip_map(limit, |t, l| t.max(-l).min(l));
             if clipped != cmd.tau {
                 cmd.flags.insert(Flags::SATURATED);
@@ -189,20 +212,20 @@ where
 
     #[inline]
     fn linearise(&self, m: &Measurement<T, N, D>, r: &Reference<T, D>) -> Command<T, N> {
-        let terms = self.model.terms(&m.q, &m.qd);
-        let (j_hat, jdot_qdot_hat) = self.jacobian.estimate(&terms, &m.q, &m.qd);
+        let terms = self.config.model.terms(&m.q, &m.qd);
+        let (j_hat, jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
         let input = LawInput {
             meas: m,
             reference: r,
-            gains: &self.gains,
+            gains: &self.config.gains,
             j_hat: &j_hat,
             jdot_qdot_hat: &jdot_qdot_hat,
-            posture: match (&self.posture, N > D) {
+            posture: match (&self.config.posture, N > D) {
                 (Some(p), true) => p.acceleration(&m.q, &m.qd),
                 _ => SVector::zeros(),
             },
         };
-        let (p, singular) = self.law.acceleration(&input, &self.inverse);
+        let (p, singular) = self.config.law.acceleration(&input, &self.config.inverse);
         let tau = terms.mass * p + terms.bias;
         if !tau.iter().all(|x| x.is_finite()) {
             return self.fallback(m, Flags::NON_FINITE_OUTPUT, StepError::NonFiniteOutput);
@@ -221,7 +244,7 @@ where
     fn fallback(&self, m: &Measurement<T, N, D>, why: Flags, error: StepError) -> Command<T, N> {
         let q_finite = m.q.iter().all(|x| x.is_finite());
         let g = if q_finite {
-            self.model.gravity(&m.q)
+            self.config.model.gravity(&m.q)
         } else {
             SVector::zeros()
         };
@@ -237,5 +260,3 @@ where
         }
     }
 }
-
-use crate::PaperLaw;

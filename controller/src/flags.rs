@@ -15,6 +15,22 @@ impl Flags {
     pub const NON_FINITE_OUTPUT: Flags = Flags(1 << 3);
     /// The torque is the fallback (gravity compensation, or zero if q itself is not finite).
     pub const FALLBACK: Flags = Flags(1 << 4);
+    /// Safety layer: the torque-rate limit changed the torque.
+    pub const RATE_LIMITED: Flags = Flags(1 << 5);
+    /// Safety layer: the command was rejected (non-finite or over the torque limit).
+    pub const REJECTED: Flags = Flags(1 << 6);
+    /// Safety layer: no acceptable command this sample; the last torque was held.
+    pub const HELD: Flags = Flags(1 << 7);
+    /// Safety layer: the safe stop (gravity compensation and joint damping) was applied.
+    pub const SAFE_STOP: Flags = Flags(1 << 8);
+    /// Safety layer: the divergence reflex tripped this sample.
+    pub const REFLEX: Flags = Flags(1 << 9);
+    /// Safety layer: a joint was outside its position range or over its speed limit.
+    pub const LIMIT: Flags = Flags(1 << 10);
+    /// Safety layer: it left a safe stop this sample.
+    pub const REARMED: Flags = Flags(1 << 11);
+    /// Controller: the plant reported its safe stop; the reference is paused.
+    pub const PAUSED: Flags = Flags(1 << 12);
 
     /// No flag set.
     pub const fn empty() -> Self {

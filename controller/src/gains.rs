@@ -25,13 +25,13 @@ impl<T: Real, const D: usize> Gains<T, D> {
         let ok = |v: &SVector<T, D>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
         if !ok(&self.kp) {
             return Err(ConfigError {
-                field: "kp",
+                field: "controller.kp",
                 reason: "gains must be finite and >= 0",
             });
         }
         if !ok(&self.kv) {
             return Err(ConfigError {
-                field: "kv",
+                field: "controller.kv",
                 reason: "gains must be finite and >= 0",
             });
         }

@@ -56,13 +56,13 @@ impl<T: Real> GuardedInverse<T> {
     pub fn validate(&self) -> Result<(), ConfigError> {
         if !(self.ratio_min > T::zero() && self.ratio_min < T::one()) {
             return Err(ConfigError {
-                field: "ratio_min",
+                field: "controller.singular_ratio",
                 reason: "must be in (0, 1)",
             });
         }
         if !(self.damping.is_finite() && self.damping > T::zero()) {
             return Err(ConfigError {
-                field: "damping",
+                field: "controller.damping",
                 reason: "must be finite and > 0",
             });
         }

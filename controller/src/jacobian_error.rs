@@ -25,7 +25,7 @@ impl<T: Real, K> JacobianModel<T, K> {
         if let JacobianModel::Scalar { k } = self {
             if !(*k >= T::zero() && *k < T::one()) {
                 return Err(ConfigError {
-                    field: "k",
+                    field: "jacobian_error.k",
                     reason: "must be in [0, 1)",
                 });
             }

@@ -10,22 +10,28 @@
 //! - [`paper`]: eq. 19 with a relaxation gain λ; [`computed_torque`]: the `naive` baseline and the
 //!   `exact` oracle; [`law`]: the trait they share.
 //! - [`controller`]: feedback linearisation τ = M p + h around a law, with input guards, torque
-//!   limits and flags.
+//!   limits and flags; its configuration is validated in `try_new` and private after.
+//! - [`safety`]: the layer between any torque source and the actuators: limits, torque rate,
+//!   low-pass, divergence reflex, safe stop and re-arm.
+//! - [`resume`]: the reference clock in integer ticks, paused by a safe stop and resumed
+//!   without a bump.
 //!
 //! ```
 //! use armloop_controller::{
-//!     Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law, PaperLaw,
+//!     Controller, ControllerConfig, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
+//!     PaperLaw,
 //!     trajectory::Trajectory,
 //! };
 //! use armloop_shared::{Dynamics, Kinematics, Measurement, TwoLink, SVector};
 //!
 //! let arm = TwoLink::<f64>::paper();
-//! let ctl: Controller<f64, TwoLink<f64>, 2, 2> = Controller::new(
+//! let ctl: Controller<f64, TwoLink<f64>, 2, 2> = Controller::try_new(ControllerConfig::new(
 //!     arm,
 //!     JacobianModel::Scalar { k: 0.6 },
 //!     Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
 //!     Gains::uniform(100.0, 20.0),
-//! );
+//! ))
+//! .unwrap();
 //! let mut state = ControllerState::new();
 //! let q = SVector::<f64, 2>::new(0.3, 1.2);
 //! let mut m = Measurement::zeros();
@@ -49,14 +55,17 @@ pub mod inverse;
 pub mod jacobian_error;
 pub mod law;
 pub mod paper;
+pub mod resume;
+pub mod safety;
 pub mod trajectory;
 
 pub use computed_torque::ComputedTorque;
-pub use controller::{Command, Controller, ControllerState, Posture};
+pub use controller::{Command, Controller, ControllerConfig, ControllerState, Posture};
 pub use flags::{ConfigError, Flags, StepError};
 pub use gains::Gains;
 pub use inverse::GuardedInverse;
 pub use jacobian_error::JacobianModel;
 pub use law::{ControlLaw, Law, LawInput};
 pub use paper::PaperLaw;
+pub use resume::{Resume, ResumeState};
 pub use trajectory::{Reference, Trajectory};

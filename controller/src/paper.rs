@@ -41,7 +41,7 @@ impl<T: Real> PaperLaw<T> {
     pub fn from_k_max(k_max: T) -> Result<Self, ConfigError> {
         if !(k_max >= T::zero() && k_max < T::one()) {
             return Err(ConfigError {
-                field: "k_max",
+                field: "controller.k_max",
                 reason: "must be in [0, 1)",
             });
         }
@@ -54,7 +54,7 @@ impl<T: Real> PaperLaw<T> {
     pub fn with_relaxation(relaxation: T) -> Result<Self, ConfigError> {
         if !(relaxation > T::zero() && relaxation < T::lit(2.0)) {
             return Err(ConfigError {
-                field: "relaxation",
+                field: "controller.relaxation",
                 reason: "must be in (0, 2)",
             });
         }

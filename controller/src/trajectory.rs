@@ -93,6 +93,43 @@ pub enum Trajectory<T: Real, const D: usize> {
 }
 
 impl<T: Real, const D: usize> Trajectory<T, D> {
+    /// The time to sample after `ticks` periods of `dt` s, reduced so that it stays small: a
+    /// circle's time modulo its period, a line's or quintic's clamped past its end, a hold's 0.
+    ///
+    /// Time is kept outside the controller as an integer count of ticks and reduced here in
+    /// f64, so that an f32 controller samples a 24 h run as accurately as its first minute (in
+    /// f32, t = 86 400 s has an ulp of 7.8 ms, more than the control period).
+    ///
+    /// ```
+    /// use armloop_controller::Trajectory;
+    /// use armloop_shared::SVector;
+    /// let c = Trajectory::<f32, 2>::Circle {
+    ///     center: SVector::zeros(), u: SVector::x(), v: SVector::y(),
+    ///     radius: 1.0, omega: 1.0, phase: 0.0,
+    /// };
+    /// let t = c.time_at(86_400_000, 1e-3); // 24 h at 1 kHz
+    /// assert!(t >= 0.0 && t < 6.3);
+    /// ```
+    pub fn time_at(&self, ticks: u64, dt: f64) -> T {
+        let t = ticks as f64 * dt;
+        match *self {
+            Trajectory::Hold { .. } => T::zero(),
+            Trajectory::Circle { omega, .. } => {
+                let w = omega.to_f64();
+                if w == 0.0 {
+                    T::zero()
+                } else {
+                    let period = core::f64::consts::TAU / w.abs();
+                    let turns = (t / period) as u64; // t >= 0: truncation is floor
+                    T::lit(t - turns as f64 * period)
+                }
+            }
+            Trajectory::Line { duration, .. } | Trajectory::Quintic { duration, .. } => {
+                T::lit(t.min(duration.to_f64() + 1.0))
+            }
+        }
+    }
+
     /// Xd, Ẋd, Ẍd at time `t` (s).
     pub fn sample(&self, t: T) -> Reference<T, D> {
         let zero = SVector::zeros();

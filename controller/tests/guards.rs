@@ -1,12 +1,13 @@
 //! The controller's guards: singular Jacobians, non-finite inputs, torque limits.
 use armloop_controller::{
-    ComputedTorque, Controller, ControllerState, Flags, Gains, GuardedInverse, JacobianModel, Law,
-    PaperLaw, StepError, Trajectory,
+    ComputedTorque, Controller, ControllerConfig, ControllerState, Flags, Gains, GuardedInverse,
+    JacobianModel, Law, PaperLaw, StepError, Trajectory,
 };
 use armloop_shared::{Dynamics, Kinematics, Measurement, SVector, TwoLink};
 
 type V2 = SVector<f64, 2>;
 type Ctl = Controller<f64, TwoLink<f64>, 2, 2>;
+type Cfg = ControllerConfig<f64, TwoLink<f64>, 2, 2>;
 /// Makes one field of a measurement non-finite.
 type Spoil = fn(&mut Measurement<f64, 2, 2>);
 
@@ -21,12 +22,13 @@ fn measurement(arm: &TwoLink<f64>, q: V2, qd: V2) -> Measurement<f64, 2, 2> {
 
 /// The paper's scalar error k = 0.6 with Kp = 100, Kv = 20.
 fn scalar_k06(arm: TwoLink<f64>, law: Law<f64>) -> Ctl {
-    Ctl::new(
+    Ctl::try_new(Cfg::new(
         arm,
         JacobianModel::Scalar { k: 0.6 },
         law,
         Gains::uniform(100.0, 20.0),
-    )
+    ))
+    .unwrap()
 }
 
 fn laws() -> [Law<f64>; 2] {
@@ -169,14 +171,14 @@ fn non_finite_inputs_give_gravity_compensation_and_an_error() {
 #[test]
 fn torque_limits_clip_and_flag() {
     let arm = TwoLink::paper();
-    let mut c = Ctl::new(
+    let mut cfg = Cfg::new(
         arm,
         JacobianModel::Exact,
         Law::ComputedTorque(ComputedTorque),
         Gains::uniform(100.0, 20.0),
     );
-    c.torque_limit = Some(V2::new(50.0, 20.0));
-    assert!(c.validate().is_ok());
+    cfg.torque_limit = Some(V2::new(50.0, 20.0));
+    let c = Ctl::try_new(cfg).unwrap();
     let m = measurement(&arm, V2::new(0.4, 1.1), V2::zeros());
     let r = Trajectory::Hold {
         point: m.x + V2::new(1.0, 1.0),
@@ -187,34 +189,38 @@ fn torque_limits_clip_and_flag() {
     assert!(cmd.flags.contains(Flags::SATURATED));
     assert!(cmd.tau[0].abs() <= 50.0 && cmd.tau[1].abs() <= 20.0);
     assert!(cmd.tau[0].abs() == 50.0 || cmd.tau[1].abs() == 20.0);
-    c.torque_limit = Some(V2::new(-1.0, 20.0));
-    assert_eq!(c.validate().unwrap_err().field, "torque_limit");
+    cfg.torque_limit = Some(V2::new(-1.0, 20.0));
+    assert_eq!(
+        Ctl::try_new(cfg).unwrap_err().field,
+        "controller.torque_limit"
+    );
 }
 
 #[test]
 fn configuration_errors_name_their_field() {
     let arm = TwoLink::paper();
-    let mut c = Ctl::new(
+    let mut c = Cfg::new(
         arm,
         JacobianModel::Scalar { k: 1.0 },
         laws()[0],
         Gains::uniform(1.0, 1.0),
     );
-    assert_eq!(c.validate().unwrap_err().field, "k");
+    let err = |c: &Cfg| Ctl::try_new(*c).unwrap_err().field;
+    assert_eq!(err(&c), "jacobian_error.k");
     c.jacobian = JacobianModel::Scalar { k: 0.5 };
     c.gains.kv[1] = -1.0;
-    assert_eq!(c.validate().unwrap_err().field, "kv");
+    assert_eq!(err(&c), "controller.kv");
     c.gains.kv[1] = 1.0;
     c.inverse.damping = 0.0;
-    assert_eq!(c.validate().unwrap_err().field, "damping");
+    assert_eq!(err(&c), "controller.damping");
     c.inverse.damping = 0.1;
     c.inverse.ratio_min = 1.0;
-    assert_eq!(c.validate().unwrap_err().field, "ratio_min");
+    assert_eq!(err(&c), "controller.singular_ratio");
     c.inverse.ratio_min = 0.05;
     c.law = Law::Paper(PaperLaw { relaxation: 2.5 });
-    assert_eq!(c.validate().unwrap_err().field, "relaxation");
+    assert_eq!(err(&c), "controller.relaxation");
     c.law = Law::Paper(PaperLaw::literal());
-    assert!(c.validate().is_ok());
+    assert!(Ctl::try_new(c).is_ok());
 }
 
 #[test]

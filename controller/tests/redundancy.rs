@@ -1,8 +1,8 @@
 //! Redundant arms (N > D): the minimum-norm Ĵ⁺, the null-space projection, and a posture that
 //! does not disturb the task. Run on the Panda (7 joints) for a 3-D and a 6-D task.
 use armloop_controller::{
-    ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
-    PaperLaw, Posture, Trajectory,
+    ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse,
+    JacobianModel, Law, PaperLaw, Posture, Trajectory,
 };
 use armloop_shared::{Chain, Dynamics, Kinematics, Measurement, SMatrix, SVector};
 use std::path::Path;
@@ -126,8 +126,8 @@ fn posture_leaves_the_task_alone<const D: usize>(arm: &Chain<f64, 7>) {
             JacobianModel::<f64, Chain<f64, 7>>::Exact,
             JacobianModel::Scalar { k: 0.5 },
         ] {
-            let mut ctl: Controller<f64, Chain<f64, 7>, 7, D> =
-                Controller::new(*arm, jac, law, Gains::uniform(100.0, 20.0));
+            let mut cfg: ControllerConfig<f64, Chain<f64, 7>, 7, D> =
+                ControllerConfig::new(*arm, jac, law, Gains::uniform(100.0, 20.0));
             for q in configurations() {
                 let qd = SVector::<f64, 7>::from_fn(|i, _| 0.2 * (i as f64).sin());
                 let k = Kinematics::<f64, 7, D>::kinematics(arm, &q, &qd);
@@ -144,13 +144,15 @@ fn posture_leaves_the_task_alone<const D: usize>(arm: &Chain<f64, 7>) {
                 let mut off = k.x;
                 off[0] += 0.01;
                 let r = Trajectory::Hold { point: off }.sample(0.0);
-                ctl.posture = None;
+                cfg.posture = None;
+                let ctl = Controller::try_new(cfg).unwrap();
                 let without = ctl.step(&mut ControllerState::new(), &m, &r);
-                ctl.posture = Some(Posture {
+                cfg.posture = Some(Posture {
                     q0: q + SVector::repeat(0.3),
                     kp: SVector::repeat(25.0),
                     kv: SVector::repeat(10.0),
                 });
+                let ctl = Controller::try_new(cfg).unwrap();
                 let with = ctl.step(&mut ControllerState::new(), &m, &r);
                 // The posture changes the torque …
                 assert!((with.tau - without.tau).amax() > 1e-3);

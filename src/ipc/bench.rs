@@ -273,7 +273,8 @@ fn echo_loop<A: ArmModel<N, D>, const N: usize, const D: usize>(
     s: &Sock,
     poll: bool,
 ) -> Result<(), String> {
-    let mut ctl = crate::sim::scenario_controller::<f64, A, N, D>(sc, arms);
+    let mut ctl =
+        crate::sim::scenario_controller::<f64, A, N, D>(sc, arms).map_err(|e| e.to_string())?;
     let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
     let mut buf = [0u8; STATE_BYTES];
     let give_up = Duration::from_secs(5).as_nanos() as u64;
@@ -304,7 +305,7 @@ fn echo_loop<A: ArmModel<N, D>, const N: usize, const D: usize>(
             return Err("the state is for another arm".into());
         };
         let t0 = now_ns();
-        let (_, out) = ctl.step(&m);
+        let (_, out) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
         let c = TorqueCommand::new(state.seq, arm_id, &out.tau, now_ns() - t0, 0, 0);
         let _ = s.send(&encode_command(&c));
     }

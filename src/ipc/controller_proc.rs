@@ -106,7 +106,8 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
 ) -> Result<ControllerReport, String> {
     let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
     let ports = services.controller_ports()?;
-    let mut ctl = crate::sim::scenario_controller::<T, A, N, D>(sc, arms);
+    let mut ctl =
+        crate::sim::scenario_controller::<T, A, N, D>(sc, arms).map_err(|e| e.to_string())?;
     let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
     let period = (sc.dt() * 1e9).round() as u64;
     let timeout = (opts.plant_timeout * 1e9) as u64;
@@ -205,7 +206,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             }
         };
         let t0 = now_ns();
-        let (cmd, out_tick) = ctl.step(&m);
+        let (cmd, out_tick) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
         let dt = now_ns() - t0;
         ports.publish(TorqueCommand::new(
             state.seq,

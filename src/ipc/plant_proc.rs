@@ -1,11 +1,14 @@
 //! The plant process: a periodic loop on CLOCK_MONOTONIC that publishes the state, waits for
 //! the answering command until the deadline and integrates one period.
 //!
-//! Policy on a missed deadline (libfranka's): hold the last torque and count the miss; a
-//! command that arrives later is counted and discarded. After `max_consecutive_misses` misses
-//! in a row the plant enters a safe stop (joint damping plus gravity compensation), keeps
-//! running and logging, and leaves it only when re-armed by `rearm_ticks` on-time commands in a
-//! row.
+//! What is applied is the safety layer's decision (`armloop_controller::safety`, the same code
+//! as in `sim`): a missed deadline holds the last torque and counts the miss; a command that
+//! arrives later is counted and discarded; a command that is not finite or over the torque
+//! limits is rejected. After `max_consecutive_misses` samples without an acceptable command
+//! the layer enters its safe stop (joint damping plus gravity compensation), and the plant
+//! keeps running and logging; the state it publishes carries `SAFE_STOP`, so the controller
+//! pauses its reference. It re-arms after `rearm_ticks` accepted commands in a row, ramping
+//! at the torque-rate limit.
 use crate::alloc_count;
 use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::report::{write_all, Log};
@@ -14,7 +17,6 @@ use crate::scenario::Scenario;
 use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
 use armloop_plant::{RunResult, Status, TickOutput, TickRecord};
 use armloop_shared::msg::PlantState;
-use armloop_shared::SVector;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::mpsc::{sync_channel, TrySendError};
@@ -146,8 +148,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     let rtc = &sc.realtime;
     let period = (sc.dt() * 1e9).round() as u64;
     let deadline = (rtc.deadline * period as f64) as u64;
-    let damping_v = sc.safe_stop_damping().map_err(|e| e.to_string())?;
-    let damping = SVector::<f64, N>::from_fn(|i, _| damping_v[i]);
+    let mut guard = crate::sim::guard(sc, arms).map_err(|e| e.to_string())?;
 
     let mut lateness = Latency::default();
     let mut round_trip = Latency::default();
@@ -157,10 +158,6 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut counts = Counts::default();
     let mut miss_ticks = Vec::with_capacity(1000);
     let mut miss_run = 0u64;
-    let mut rearm_run = 0u64;
-    let mut safe_stop = false;
-    let mut tau = SVector::<f64, N>::zeros();
-    let mut flags = 0u16;
     let mut status = Status::Ok;
 
     // Counted from the end of tick 0: the first publish and receive set up iceoryx2's
@@ -188,7 +185,11 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
                 break;
             }
         };
-        let state_flags = if safe_stop { PlantState::SAFE_STOP } else { 0 };
+        let state_flags = if guard.safe_stop() {
+            PlantState::SAFE_STOP
+        } else {
+            0
+        };
         let published = now_ns();
         ports.publish(PlantState::new(k, published, arm_id, &meas, state_flags))?;
 
@@ -224,37 +225,21 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             cmp_ns = c.compute_ns;
             round_trip.record(rt_ns);
             compute.record(cmp_ns);
-            if safe_stop {
-                rearm_run += 1;
-                if rearm_run >= rtc.rearm_ticks {
-                    safe_stop = false;
-                    counts.rearms += 1;
-                }
-            }
-            if !safe_stop {
-                if let Some(t) = c.torque::<N>() {
-                    tau = t;
-                    flags = c.flags;
-                }
-            }
         } else {
             counts.misses += 1;
             miss_run += 1;
-            rearm_run = 0;
             counts.longest_miss_run = counts.longest_miss_run.max(miss_run);
             if miss_ticks.len() < miss_ticks.capacity() {
                 miss_ticks.push(k);
             }
-            if !safe_stop && miss_run >= rtc.max_consecutive_misses {
-                safe_stop = true;
-                counts.safe_stops += 1;
-            }
         }
-        if safe_stop {
-            counts.safe_stop_ticks += 1;
-            let s = plant.state();
-            tau = plant.arm().gravity(&s.q) - damping.component_mul(&s.qd);
-        }
+        // The safety layer decides what is applied: the command if it passes, else the held
+        // torque or the safe stop (the same code as `sim`, so a run without misses is
+        // bit-identical to it).
+        let command = answer.and_then(|(c, _)| c.torque::<N>());
+        let (tau, safety_flags) = guard.apply(&meas, command.as_ref());
+        let flags = answer.map_or(0, |(c, _)| c.flags) | safety_flags.bits();
+        let safe_stop = guard.safe_stop();
 
         let record = TickRecord {
             k,
@@ -298,6 +283,10 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
         }
         next += period;
     }
+    let sc_counts = guard.state().counts;
+    counts.safe_stops = sc_counts.safe_stops;
+    counts.rearms = sc_counts.rearms;
+    counts.safe_stop_ticks = sc_counts.safe_stop_ticks;
     let loop_allocations = alloc_count::this_thread().saturating_sub(allocs_before);
     let pool_allocations = alloc_count::pool_allocations() - pool_before;
     alloc_count::use_pool(false);
@@ -321,7 +310,8 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
         .join()
         .map_err(|_| "log thread panicked".to_string())?;
 
-    let run = Log::of(&RunResult { records, status });
+    let mut run = Log::of(&RunResult { records, status });
+    run.safety = Some(crate::report::SafetyReport::of(guard.state()));
     write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
     let mut w = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
     for t in &timings {

@@ -1,0 +1,170 @@
+//! The reference's clock, paused by a safe stop and resumed without a bump.
+//!
+//! The reference is sampled at an integer count of ticks ([`Trajectory::time_at`]). While the
+//! plant reports its safe stop the clock stops and the reference holds the measured pose, so
+//! the commands the controller keeps sending agree with an arm at rest. When the plant re-arms,
+//! the trajectory resumes where it paused, and the error at that instant is blended out over
+//! the ramp instead of being applied at once: with e₀, ė₀, ë₀ the task error and its rates at
+//! the re-arm, the reference is shifted by
+//!
+//! ```text
+//! δ(τ) = (1 − s(τ/T)) (e₀ + ė₀ τ + ë₀ τ²/2),     s(u) = 10u³ − 15u⁴ + 6u⁵,
+//! ```
+//!
+//! so that at τ = 0 the shifted reference equals the measured X, Ẋ and Ẍ: the law commands
+//! what the arm is already doing, and the torque has no step to make. By τ = T the shift is
+//! gone. (For a pose, the orientation is shifted by R̃d = exp(−δ_ω) R_d; this is exact at the
+//! re-arm and first-order along the ramp.)
+use crate::{ConfigError, Flags, Reference, Trajectory};
+use armloop_shared::spatial::Vec3;
+use armloop_shared::task::{rotation_exp, rotation_log, task_error};
+use armloop_shared::{Real, SVector};
+
+/// The clock's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resume {
+    dt: f64,
+    ramp_ticks: u32,
+}
+
+/// The blend in progress after a re-arm.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Blend<T: Real, const D: usize> {
+    e0: SVector<T, D>,
+    e1: SVector<T, D>,
+    e2: SVector<T, D>,
+    age: u32,
+}
+
+/// The clock's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResumeState<T: Real, const D: usize> {
+    /// Ticks of reference time so far (paused ticks not counted).
+    pub clock: u64,
+    /// True while the plant reports its safe stop.
+    pub paused: bool,
+    /// Safe stops seen.
+    pub pauses: u64,
+    blend: Option<Blend<T, D>>,
+}
+
+impl<T: Real, const D: usize> Default for ResumeState<T, D> {
+    fn default() -> Self {
+        Self {
+            clock: 0,
+            paused: false,
+            pauses: 0,
+            blend: None,
+        }
+    }
+}
+
+impl Resume {
+    /// A clock of period `dt` s whose re-arm blend lasts `ramp` s (rounded to ticks, ≥ 1).
+    pub fn try_new(dt: f64, ramp: f64) -> Result<Self, ConfigError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ConfigError {
+                field: "rates.control_hz",
+                reason: "must be finite and > 0",
+            });
+        }
+        if !(ramp.is_finite() && ramp > 0.0 && ramp <= 60.0) {
+            return Err(ConfigError {
+                field: "safety.rearm_ramp",
+                reason: "must be in (0, 60] s",
+            });
+        }
+        Ok(Self {
+            dt,
+            ramp_ticks: ((ramp / dt + 0.5) as u32).max(1),
+        })
+    }
+
+    /// The blend's length, ticks.
+    pub fn ramp_ticks(&self) -> u32 {
+        self.ramp_ticks
+    }
+
+    /// The reference for this sample, given the measured task state (x, ẋ, ẍ) and whether the
+    /// plant reports its safe stop. Advances the clock unless paused. Flags
+    /// [`Flags::PAUSED`] while paused.
+    pub fn reference<const D: usize, T: Real>(
+        &self,
+        s: &mut ResumeState<T, D>,
+        traj: &Trajectory<T, D>,
+        x: &SVector<T, D>,
+        xd: &SVector<T, D>,
+        xdd: &SVector<T, D>,
+        safe_stop: bool,
+    ) -> (Reference<T, D>, Flags) {
+        if safe_stop {
+            if !s.paused {
+                s.pauses += 1;
+            }
+            s.paused = true;
+            s.blend = None;
+            let hold = Reference {
+                x: *x,
+                xd: SVector::zeros(),
+                xdd: SVector::zeros(),
+            };
+            return (hold, Flags::PAUSED);
+        }
+        let r = traj.sample(traj.time_at(s.clock, self.dt));
+        if s.paused {
+            s.paused = false;
+            s.blend = Some(Blend {
+                e0: task_error(&r.x, x),
+                e1: r.xd - xd,
+                e2: r.xdd - xdd,
+                age: 0,
+            });
+        }
+        s.clock += 1;
+        let Some(b) = &mut s.blend else {
+            return (r, Flags::empty());
+        };
+        let l = T::lit;
+        let big_t = self.ramp_ticks as f64 * self.dt;
+        let tau = l(f64::from(b.age) * self.dt);
+        let u = l(f64::from(b.age) / f64::from(self.ramp_ticks));
+        let (u2, u3) = (u * u, u * u * u);
+        let w = T::one() - (l(10.0) * u3 - l(15.0) * u3 * u + l(6.0) * u3 * u2);
+        let wd = -(l(30.0) * u2 - l(60.0) * u3 + l(30.0) * u2 * u2) / l(big_t);
+        let wdd = -(l(60.0) * u - l(180.0) * u2 + l(120.0) * u3) / l(big_t * big_t);
+        let p = b.e0 + b.e1 * tau + b.e2 * (tau * tau * l(0.5));
+        let pd = b.e1 + b.e2 * tau;
+        let delta = p * w;
+        let delta_d = p * wd + pd * w;
+        let delta_dd = p * wdd + pd * (wd * l(2.0)) + b.e2 * w;
+        b.age += 1;
+        if b.age >= self.ramp_ticks {
+            s.blend = None;
+        }
+        (shift(&r, &delta, &delta_d, &delta_dd), Flags::empty())
+    }
+}
+
+/// The reference moved back by δ: X − δ (for a pose, the orientation by exp(−δ_ω) R), with the
+/// rates reduced by δ̇ and δ̈.
+fn shift<T: Real, const D: usize>(
+    r: &Reference<T, D>,
+    d: &SVector<T, D>,
+    dd: &SVector<T, D>,
+    ddd: &SVector<T, D>,
+) -> Reference<T, D> {
+    let mut out = Reference {
+        x: r.x - d,
+        xd: r.xd - dd,
+        xdd: r.xdd - ddd,
+    };
+    if D == 6 {
+        let rd = rotation_exp(&Vec3::new(r.x[3], r.x[4], r.x[5]));
+        let back = rotation_exp(&Vec3::new(-d[3], -d[4], -d[5]));
+        let o = rotation_log(&(back * rd));
+        for i in 0..3 {
+            out.x[3 + i] = o[i];
+        }
+    }
+    out
+}
