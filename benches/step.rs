@@ -30,11 +30,11 @@ fn inputs<A: ArmModel<N, D>, const N: usize, const D: usize>(
     arms: &Arms<A, N, D>,
 ) -> Vec<Measurement<f64, N, D>> {
     let mut p = armloop::sim::plant(sc, arms);
-    let mut c = armloop::sim::scenario_controller::<f64, A, N, D>(sc, arms);
+    let mut c = armloop::sim::scenario_controller::<f64, A, N, D>(sc, arms).unwrap();
     let mut out = Vec::new();
     for _ in 0..500 {
         let m = p.measure().unwrap();
-        let (_, o) = c.step(&m);
+        let (_, o) = c.step(&m, false);
         out.push(m);
         p.advance(&o.tau).unwrap();
     }
@@ -80,7 +80,7 @@ fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         } else {
             *arms
         };
-        let ctl = arms::controller::<T, A, N, D>(&s, &a);
+        let ctl = arms::controller::<T, A, N, D>(&s, &a).unwrap();
         let traj = arms::trajectory::<T, D>(&s);
         let refs: Vec<_> = meas.iter().map(|m| traj.sample(m.t)).collect();
         let mut state = armloop_controller::ControllerState::new();
@@ -154,10 +154,19 @@ impl Visit for Bench<'_> {
         model::<f32, A, N, D>(c, name, &arms.plant.cast_to::<f32>(), &meas);
         controller::<f64, A, N, D>(c, name, sc, &arms, &meas);
         controller::<f32, A, N, D>(c, name, sc, &arms, &meas);
-        let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, &arms);
+        let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, &arms).unwrap();
         let mut plant = armloop::sim::plant(sc, &arms);
         let m = plant.measure().unwrap();
-        let (_, out) = ctl.step(&m);
+        let (_, out) = ctl.step(&m, false);
+        // The safety layer on the plant's side: G(q) plus the checks and the shaping.
+        let mut guard = armloop::sim::guard(sc, &arms).unwrap();
+        let mut i = 0usize;
+        c.bench_function(&format!("safety_step/{name}/f64"), |b| {
+            b.iter(|| {
+                i = (i + 1) % meas.len();
+                black_box(guard.apply(black_box(&meas[i]), Some(black_box(&out.tau))))
+            })
+        });
         c.bench_function(&format!("plant_step/{name}/f64"), |b| {
             b.iter_batched_ref(
                 || plant.clone(),

@@ -13,7 +13,7 @@
 #![no_main]
 
 use armloop_controller::{
-    ComputedTorque, Controller, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
+    ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
     PaperLaw, Posture, Reference, Trajectory,
 };
 use armloop_shared::{
@@ -112,7 +112,7 @@ fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2, 2> {
         ),
         Kind::Exact => (JacobianModel::Exact, Law::ComputedTorque(ComputedTorque)),
     };
-    let mut ctl = Controller::new(
+    let mut cfg = ControllerConfig::new(
         arm,
         jacobian,
         law,
@@ -121,11 +121,28 @@ fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2, 2> {
             kv: v2(&c.kv),
         },
     );
-    ctl.inverse = GuardedInverse {
+    cfg.inverse = GuardedInverse {
         ratio_min: f(c.ratio_min[0]),
         damping: f(c.damping[0]),
     };
-    ctl
+    validated(cfg)
+}
+
+/// The controller, or a failed run if the configuration does not validate.
+fn validated<A, const N: usize, const D: usize>(
+    cfg: ControllerConfig<f32, A, N, D>,
+) -> Controller<f32, A, N, D>
+where
+    A: armloop_shared::SerialArm<f32, N, D>,
+{
+    match Controller::try_new(cfg) {
+        Ok(c) => c,
+        Err(e) => {
+            hprintln!("configuration: {}", e);
+            debug::exit(debug::EXIT_FAILURE);
+            loop {}
+        }
+    }
 }
 
 fn inputs(t: &Tick) -> (Measurement<f32, 2, 2>, Reference<f32, 2>) {
@@ -192,7 +209,7 @@ fn chain_controller<const N: usize, const D: usize>(
     arm: Chain<f32, N>,
     c: &ChainConfig<D, N>,
 ) -> Controller<f32, Chain<f32, N>, N, D> {
-    let mut ctl = Controller::new(
+    let mut cfg = ControllerConfig::new(
         arm,
         JacobianModel::Scalar { k: f(c.k[0]) },
         Law::Paper(PaperLaw {
@@ -203,16 +220,16 @@ fn chain_controller<const N: usize, const D: usize>(
             kv: vn(&c.kv),
         },
     );
-    ctl.inverse = GuardedInverse {
+    cfg.inverse = GuardedInverse {
         ratio_min: f(c.ratio_min[0]),
         damping: f(c.damping[0]),
     };
-    ctl.posture = Some(Posture {
+    cfg.posture = Some(Posture {
         q0: vn(&c.q0),
         kp: vn(&c.pkp),
         kv: vn(&c.pkv),
     });
-    ctl
+    validated(cfg)
 }
 
 // Out of line: inlined into `main`, the image's literal pools fall out of the
