@@ -18,7 +18,11 @@
 //! the unstable loop settles into a square wave whose ρ̂ hovers about 1. The default ratio 0.9
 //! therefore trips on anything that rings at the Nyquist rate and decays by less than 10 % a
 //! sample (the literal law at k = 0.6 trips 26 ms into the default scenario), while a
-//! well-tuned loop (g ≤ 1: ρ̂ ≤ 0) and white noise (ρ̂ ≈ ½) stay far below it.
+//! well-tuned loop (g ≤ 1: ρ̂ ≤ 0) stays far below it. White noise has ρ̂ ≈ ½ on average but
+//! a short window sometimes sees more, so the floor (default: increments of 5 % of the torque
+//! limit a sample) keeps the reflex for violent oscillation: a diverging loop passes it within
+//! a few samples, measurement noise on a healthy loop stays under it (tested with white noise
+//! of 2–3 % of the limit over 10⁵ samples).
 use crate::ConfigError;
 use armloop_shared::{Real, SVector};
 
@@ -36,13 +40,13 @@ pub struct Reflex<T> {
 }
 
 impl<T: Real> Default for Reflex<T> {
-    /// ratio 0.9, forgetting 0.8, 5 samples, floor 1e-3.
+    /// ratio 0.9, forgetting 0.8, 5 samples, floor 0.05 (5 % of the torque limit a sample).
     fn default() -> Self {
         Self {
             ratio: T::lit(0.9),
             forgetting: T::lit(0.8),
             ticks: 5,
-            floor: T::lit(1e-3),
+            floor: T::lit(0.05),
         }
     }
 }
