@@ -218,9 +218,10 @@ pub struct SafeStopSummary {
     pub t: f64,
     /// Why, if the run ended in it (a stop for misses that re-armed has none).
     pub cause: Option<&'static str>,
-    /// Largest distance of the tip's position from where it was when the stop began, m.
+    /// Largest distance of the tip's position from where it was when the stop began, while
+    /// the stop held, m.
     pub moved_m: f64,
-    /// Largest joint excursion from where the stop began, rad (or m).
+    /// Largest joint excursion from where the stop began, while it held, rad (or m).
     pub moved_joint: f64,
     /// Largest distance of the tip from where it was at t = 0 up to the end of the run, m.
     pub moved_from_start_m: f64,
@@ -397,7 +398,11 @@ fn safe_stop_summary(run: &Log) -> Option<SafeStopSummary> {
     };
     let at = &run.rows[first];
     let start = &run.rows[0];
-    let after = &run.rows[first..];
+    let held = run.rows[first..]
+        .iter()
+        .take_while(|r| Flags(r.flags).contains(Flags::SAFE_STOP))
+        .count();
+    let after = &run.rows[first..first + held];
     Some(SafeStopSummary {
         t: at.t,
         cause: run.safety.and_then(|s| s.stopped_by),

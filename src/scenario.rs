@@ -76,6 +76,9 @@ pub struct Scenario {
     /// The safety layer between the controller and the arm.
     #[serde(default)]
     pub safety: SafetySpec,
+    /// Faults injected into `sim` (the two-process run has real ones).
+    #[serde(default)]
+    pub faults: FaultSpec,
     /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
     #[serde(skip)]
     pub urdf: Option<armloop_urdf::UrdfArm>,
@@ -153,6 +156,26 @@ impl Default for SafetySpec {
             reflex_ticks: 5,
             rearm_ramp: 0.5,
         }
+    }
+}
+
+/// Faults that `sim` injects between the controller and the plant, each a window
+/// `[start, duration]` in s.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultSpec {
+    /// The link is down: the controller receives no state and the plant no command.
+    pub outage: Option<[f64; 2]>,
+    /// Every command arrives as NaN.
+    pub nan_commands: Option<[f64; 2]>,
+    /// Every command arrives as 10 × the torque limit.
+    pub huge_commands: Option<[f64; 2]>,
+}
+
+impl FaultSpec {
+    /// Whether `window` covers time `t`.
+    pub fn active(window: &Option<[f64; 2]>, t: f64) -> bool {
+        window.is_some_and(|[s, d]| t >= s && t < s + d)
     }
 }
 
@@ -982,6 +1005,17 @@ impl Scenario {
         }
         if !(1..=1_000_000).contains(&r.rearm_ticks) {
             return Err(err("realtime.rearm_ticks", "must be in 1..=1000000"));
+        }
+        for (f, w) in [
+            ("faults.outage", &self.faults.outage),
+            ("faults.nan_commands", &self.faults.nan_commands),
+            ("faults.huge_commands", &self.faults.huge_commands),
+        ] {
+            if let Some([start, dur]) = w {
+                if !(start.is_finite() && *start >= 0.0 && dur.is_finite() && *dur > 0.0) {
+                    return Err(err(f, "needs [start >= 0, duration > 0], finite, in s"));
+                }
+            }
         }
         let sf = &self.safety;
         if let Some(f) = sf.lowpass_hz {

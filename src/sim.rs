@@ -2,7 +2,7 @@
 //! stepped in one process, for any arm.
 use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::report::Log;
-use crate::scenario::{Precision, Scenario, ScenarioError};
+use crate::scenario::{FaultSpec, Precision, Scenario, ScenarioError};
 use armloop_controller::safety::{Mode, Safety, SafetyState};
 use armloop_controller::{
     Command, Controller, ControllerState, Flags, Reference, Resume, ResumeState, Trajectory,
@@ -136,6 +136,11 @@ impl<A, const N: usize> Guard<A, N> {
         }
     }
 
+    /// The joint limits it enforces.
+    pub fn limits(&self) -> &armloop_controller::safety::JointLimits<f64, N> {
+        &self.safety.config().limits
+    }
+
     /// True while the safe stop holds the arm.
     pub fn safe_stop(&self) -> bool {
         self.state.mode != Mode::Armed
@@ -170,8 +175,26 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut p = plant(sc, arms);
     let mut c = scenario_controller::<T, A, N, D>(sc, arms)?;
     let mut guard = guard(sc, arms)?;
+    let faults = &sc.faults;
+    let huge = guard.limits().torque * 10.0;
+    let mut reference = SVector::<f64, D>::zeros();
     let result = run(&mut p, sc.ticks(), |m| {
+        // An outage: no state reaches the controller, no command the plant.
+        if FaultSpec::active(&faults.outage, m.t) {
+            let (tau, flags) = guard.apply(m, None);
+            return TickOutput {
+                tau,
+                flags: flags.bits(),
+                reference,
+            };
+        }
         let (_, mut out) = c.step(m, guard.safe_stop());
+        reference = out.reference;
+        if FaultSpec::active(&faults.nan_commands, m.t) {
+            out.tau = SVector::repeat(f64::NAN);
+        } else if FaultSpec::active(&faults.huge_commands, m.t) {
+            out.tau = huge;
+        }
         let (tau, flags) = guard.apply(m, Some(&out.tau));
         out.tau = tau;
         out.flags |= flags.bits();

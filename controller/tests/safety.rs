@@ -31,18 +31,30 @@ fn bad_settings_are_refused_with_their_field() {
         Safety::try_new(c).unwrap_err().field
     };
     assert_eq!(field(|c| c.limits.torque[1] = 0.0), "safety.torque");
-    assert_eq!(field(|c| c.limits.torque[0] = f64::INFINITY), "safety.torque");
-    assert_eq!(field(|c| c.limits.torque_rate[0] = -1.0), "safety.torque_rate");
+    assert_eq!(
+        field(|c| c.limits.torque[0] = f64::INFINITY),
+        "safety.torque"
+    );
+    assert_eq!(
+        field(|c| c.limits.torque_rate[0] = -1.0),
+        "safety.torque_rate"
+    );
     assert_eq!(field(|c| c.limits.lower[0] = 2.0), "safety.position");
     assert_eq!(field(|c| c.limits.upper[1] = f64::NAN), "safety.position");
     assert_eq!(field(|c| c.limits.velocity[0] = 0.0), "safety.velocity");
     assert_eq!(field(|c| c.damping[0] = -1.0), "realtime.safe_stop_damping");
-    assert_eq!(field(|c| c.max_misses = 0), "realtime.max_consecutive_misses");
+    assert_eq!(
+        field(|c| c.max_misses = 0),
+        "realtime.max_consecutive_misses"
+    );
     assert_eq!(field(|c| c.rearm_ticks = 0), "realtime.rearm_ticks");
     assert_eq!(field(|c| c.lowpass_hz = Some(0.0)), "safety.lowpass_hz");
     assert_eq!(field(|c| c.dt = 0.0), "rates.control_hz");
     assert_eq!(
-        field(|c| c.reflex = Some(Reflex { forgetting: 1.0, ..Reflex::default() })),
+        field(|c| c.reflex = Some(Reflex {
+            forgetting: 1.0,
+            ..Reflex::default()
+        })),
         "safety.reflex_forgetting"
     );
     // Infinite position and speed limits are allowed: "no limit".
@@ -92,7 +104,10 @@ fn every_step_stays_within_the_rate_limit_and_the_torque_within_its_limit() {
         };
         let out = s.process(&mut st, &Z, &Z, &Z, Some(&target));
         let step = (out.tau - last).abs();
-        assert!(step[0] <= 10.0 + 1e-12 && step[1] <= 5.0 + 1e-12, "{step:?}");
+        assert!(
+            step[0] <= 10.0 + 1e-12 && step[1] <= 5.0 + 1e-12,
+            "{step:?}"
+        );
         assert!(out.tau[0].abs() <= 100.0 && out.tau[1].abs() <= 50.0);
         last = out.tau;
     }
@@ -181,7 +196,9 @@ fn loop_commands(g: f64, ticks: usize, noise: f64) -> Vec<V2> {
     let mut e = 1.0;
     let mut seed = 12345u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
     (0..ticks)
@@ -252,7 +269,14 @@ fn the_lowpass_smooths_a_step_with_its_time_constant() {
 fn the_output_is_finite_whatever_the_input() {
     let s = layer();
     let mut st = SafetyState::new();
-    let weird = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -0.0, 5e-324];
+    let weird = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e308,
+        -0.0,
+        5e-324,
+    ];
     for (i, a) in weird.iter().enumerate() {
         for b in weird {
             let v = V2::new(*a, b);

@@ -1,0 +1,171 @@
+//! Faults and bad input around the controller step, each written as the reproducer of a
+//! finding of issue 8: the re-arm after an outage, bad commands, validation that cannot be
+//! skipped, and checks that cost the same for any run length.
+use armloop::report::{summarize, Log};
+use armloop::scenario::Scenario;
+use armloop::sim::simulate;
+use armloop_controller::Flags;
+use armloop_plant::Status;
+use std::path::Path;
+
+fn default_with(extra: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let text = std::fs::read_to_string(path).unwrap() + "\n" + extra;
+    Scenario::parse(&text).unwrap()
+}
+
+fn has(r: &armloop::report::Row, f: Flags) -> bool {
+    Flags(r.flags).contains(f)
+}
+
+fn max_step(log: &Log, from: usize, to: usize) -> f64 {
+    (from.max(1)..to)
+        .map(|i| {
+            log.rows[i]
+                .tau
+                .iter()
+                .zip(&log.rows[i - 1].tau)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_rearm_after_an_outage_is_bumpless() {
+    // Issue 8: after a 1.5 s outage on the default circle the first command after the re-arm
+    // was applied at once against a reference that had moved on: e ≈ 0.7 m, Kp·e ≈ 70 m/s².
+    let sc = default_with("[faults]\noutage = [1.0, 1.5]");
+    let log = simulate(&sc).unwrap();
+    let s = summarize("outage", &log);
+    assert!(s.ok, "{}", s.status);
+    let safety = s.safety.unwrap();
+    assert_eq!(safety.counts.safe_stops, 1);
+    assert_eq!(safety.counts.rearms, 1);
+    assert_eq!(safety.counts.longest_miss_run, 1500);
+    let rearm = log
+        .rows
+        .iter()
+        .position(|r| has(r, Flags::REARMED))
+        .expect("a re-arm");
+    // It re-armed 100 accepted commands after the link came back.
+    assert!(
+        (log.rows[rearm].t - 2.6).abs() < 2e-3,
+        "{}",
+        log.rows[rearm].t
+    );
+    // While stopped, the controller held its reference at the measured pose (e = 0).
+    let paused: Vec<_> = log.rows.iter().filter(|r| has(r, Flags::PAUSED)).collect();
+    assert_eq!(paused.len(), 100);
+    assert!(paused.iter().all(|r| r.position_error() < 1e-12));
+    // No torque step at the re-arm: the largest change per tick in the 500 ms after it is
+    // a small fraction of the rate limit (100 N·m a tick), which never had to act.
+    let step = max_step(&log, rearm, rearm + 500);
+    assert!(step < 5.0, "torque step {step} N·m after the re-arm");
+    assert!(log.rows[rearm..]
+        .iter()
+        .all(|r| !has(r, Flags::RATE_LIMITED)));
+    // And the error stays small while the reference blends back onto the circle.
+    let worst = log.rows[rearm..]
+        .iter()
+        .map(|r| r.position_error())
+        .fold(0.0, f64::max);
+    assert!(worst < 5e-3, "error after the re-arm {worst} m");
+    // The safe stop brings the arm to rest: 0.035 rad at the joints (0.25 m at the tip of
+    // this 6 m arm, moving at 0.5 m/s when the link went down).
+    let stop = s.safe_stop.unwrap();
+    assert!(stop.moved_joint < 0.05 && stop.moved_m < 0.3, "{stop:?}");
+    assert_eq!(stop.cause, None, "a stop for misses re-arms by itself");
+}
+
+#[test]
+fn nan_and_huge_commands_are_rejected_counted_and_never_applied() {
+    for (fault, field) in [("nan_commands", "nan"), ("huge_commands", "huge")] {
+        let sc = default_with(&format!("[faults]\n{fault} = [1.0, 0.5]"));
+        let log = simulate(&sc).unwrap();
+        let s = summarize(field, &log);
+        assert_eq!(log.status, Status::Ok, "{field}");
+        let c = s.safety.unwrap().counts;
+        assert_eq!(c.rejected, 500, "{field}");
+        assert_eq!(
+            c.safe_stops, 1,
+            "{field}: 20 rejections in a row stop the arm"
+        );
+        assert_eq!(c.rearms, 1, "{field}");
+        assert!(log.rows.iter().all(|r| r
+            .tau
+            .iter()
+            .zip([1000.0, 1000.0])
+            .all(|(t, l)| t.is_finite() && t.abs() <= l)));
+        assert!(s.ok, "{field}: {}", s.status);
+        assert!(s.norm.rms_last_second < 1e-3, "{field}: tracks again");
+    }
+}
+
+#[test]
+fn the_controller_is_validated_in_the_precision_it_runs_in() {
+    // Issue 8: with f32, k = 0.99999999 rounds to 1, Ĵ = 0, and the arm fell 11 m in a run
+    // reported "ok".
+    let text = |precision: &str| {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+        std::fs::read_to_string(path)
+            .unwrap()
+            .replace("k = 0.6", "k = 0.99999999")
+            .replace(
+                "law = \"paper\"",
+                &format!("law = \"paper\"\nprecision = \"{precision}\""),
+            )
+            .replace("k_max = 0.9", "relaxation = 0.000001")
+    };
+    let e = Scenario::parse(&text("f32")).unwrap_err().to_string();
+    assert!(
+        e.contains("field `jacobian_error.k`") && e.contains("F32"),
+        "{e}"
+    );
+    assert!(Scenario::parse(&text("f64")).is_ok());
+}
+
+#[test]
+fn durations_rates_and_substeps_have_maxima_checked_at_once() {
+    for (from, to, field) in [
+        ("duration = 5.0", "duration = 1e12", "duration"),
+        ("duration = 5.0", "duration = 1e6", "duration"),
+        ("duration = 5.0", "duration = 1e-9", "duration"),
+        (
+            "control_hz = 1000.0",
+            "control_hz = 1e9",
+            "rates.control_hz",
+        ),
+        ("substeps = 10", "substeps = 100000", "rates.substeps"),
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+        let text = std::fs::read_to_string(path).unwrap().replace(from, to);
+        let e = Scenario::parse(&text).unwrap_err().to_string();
+        assert!(e.contains(&format!("field `{field}`")), "{to}: {e}");
+    }
+    // 24 h, the maximum, validates (the workspace check is analytic, not a walk per tick).
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("duration = 5.0", "duration = 86400.0");
+    assert!(Scenario::parse(&text).is_ok());
+}
+
+#[test]
+fn a_reference_that_leaves_the_workspace_between_ticks_is_refused() {
+    // At 1 Hz the samples of this circle (period 4 s, phase 0.5 rad) all keep the 0.1 m
+    // margin (the closest, at t = 1 s, is 0.103 m from the 6 m edge), but the circle itself
+    // touches the edge between them. The per-tick walk that this check replaced passed it.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("control_hz = 1000.0", "control_hz = 1.0")
+        .replace("substeps = 10", "substeps = 1000")
+        .replace("radius = 0.5", "radius = 1.0")
+        .replace("period = 6.283185307179586", "period = 4.0\nphase = 0.5");
+    let e = Scenario::parse(&text).unwrap_err().to_string();
+    assert!(
+        e.contains("field `trajectory`") && e.contains("workspace edge"),
+        "{e}"
+    );
+}
