@@ -73,6 +73,12 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
         self.last_reference.as_ref()
     }
 
+    /// Sets the reference clock to `ticks` (a run that resumes a long one; time-compressed tests
+    /// of a 24 h run).
+    pub fn set_clock(&mut self, ticks: u64) {
+        self.clock.clock = ticks;
+    }
+
     /// The reference clock.
     pub fn clock(&self) -> &ResumeState<T, D> {
         &self.clock

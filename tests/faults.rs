@@ -169,3 +169,71 @@ fn a_reference_that_leaves_the_workspace_between_ticks_is_refused() {
         "{e}"
     );
 }
+
+/// Runs the default scenario in f32 with the reference clock starting at `start` ticks.
+fn f32_run_from(start: u64) -> f64 {
+    use armloop::arms::{self, ArmModel, Arms, Visit};
+    struct From(u64);
+    impl Visit for From {
+        type Out = f64;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> f64 {
+            let mut p = armloop::sim::plant(sc, &arms);
+            let mut c = armloop::sim::scenario_controller::<f32, A, N, D>(sc, &arms).unwrap();
+            c.set_clock(self.0);
+            let mut sq = 0.0;
+            let mut n = 0;
+            for k in 0..sc.ticks() {
+                let m = p.measure().unwrap();
+                let (_, out) = c.step(&m, false);
+                if k >= sc.ticks() - 1000 {
+                    let e = armloop_shared::task_error(&out.reference, &m.x);
+                    sq += e.norm_squared();
+                    n += 1;
+                }
+                p.advance(&out.tau).unwrap();
+            }
+            (sq / n as f64).sqrt()
+        }
+    }
+    let mut sc = default_with("");
+    sc.controller.precision = armloop::scenario::Precision::F32;
+    sc.start.offset = None; // start on the reference: the tracking error alone
+    arms::dispatch(&sc, From(start)).unwrap()
+}
+
+#[test]
+fn an_f32_run_tracks_as_well_after_24_hours_as_in_its_first_minute() {
+    // Issue 8: with time kept in T, the ulp of t in f32 passes the 1 ms period after about
+    // 4.5 h, and the reference stalls or jumps. Time is now integer ticks, reduced in f64.
+    let day = 86_400_000; // 24 h at 1 kHz
+    let fresh = f32_run_from(0);
+    let late = f32_run_from(day);
+    println!("f32 tracking RMS, last second: from t = 0 {fresh:.3e} m, from t = 24 h {late:.3e} m");
+    assert!(
+        late < 2.0 * fresh + 1e-5,
+        "after 24 h: {late:e} m vs {fresh:e} m"
+    );
+    // What the old clock did: t in f32 at 24 h moves in steps of 7.8 ms, so most ticks repeat
+    // the last reference and the rest jump.
+    let circle = armloop::arms::trajectory::<f32, 2>(&default_with(""));
+    let repeats = (0..1000u64)
+        .filter(|k| {
+            let t0 = (86_400.0 + *k as f64 * 1e-3) as f32;
+            let t1 = (86_400.0 + (*k + 1) as f64 * 1e-3) as f32;
+            circle.sample(t0).x == circle.sample(t1).x
+        })
+        .count();
+    assert!(repeats > 800, "{repeats}");
+    let steady = (0..1000u64)
+        .filter(|k| {
+            let a = circle.sample(circle.time_at(day + k, 1e-3)).x;
+            let b = circle.sample(circle.time_at(day + k + 1, 1e-3)).x;
+            ((a - b).norm() - 0.5e-3).abs() < 1e-5 // 0.5 m/s × 1 ms
+        })
+        .count();
+    assert_eq!(steady, 1000);
+}

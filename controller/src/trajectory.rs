@@ -15,6 +15,16 @@ pub struct Reference<T: Real, const D: usize> {
 }
 
 impl<T: Real, const D: usize> Reference<T, D> {
+    /// The same reference in scalar `U`.
+    pub fn cast<U: Real>(&self) -> Reference<U, D> {
+        let c = |v: &SVector<T, D>| v.map(|x| U::lit(x.to_f64()));
+        Reference {
+            x: c(&self.x),
+            xd: c(&self.xd),
+            xdd: c(&self.xdd),
+        }
+    }
+
     /// The name of the first non-finite field, if any.
     pub fn first_non_finite(&self) -> Option<&'static str> {
         let finite = |v: &SVector<T, D>| v.iter().all(|x| x.is_finite());

@@ -264,3 +264,37 @@ fn generic_elimination_solves_larger_systems() {
     let (y, singular) = inv.solve(&sing, &r3);
     assert!(singular && y.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn an_f32_controller_at_a_joint_angle_of_1e9_rad_agrees_with_f64() {
+    // Issue 8: at q = [1e9, 1] the f32 controller commanded 1.9e7 N·m with no flag.
+    let q = V2::new(f64::from(1e9f32), 1.0);
+    let arm = TwoLink::<f64>::paper();
+    let m = measurement(&arm, q, V2::new(0.1, -0.2));
+    let r = Trajectory::Hold {
+        point: m.x + V2::new(0.05, -0.02),
+    }
+    .sample(0.0);
+    let c64 = scalar_k06(arm, laws()[0]);
+    let t64 = c64.step(&mut ControllerState::new(), &m, &r);
+    let c32 = Controller::<f32, TwoLink<f32>, 2, 2>::try_new(ControllerConfig::new(
+        TwoLink::<f32>::paper(),
+        JacobianModel::Scalar { k: 0.6 },
+        Law::Paper(PaperLaw::from_k_max(0.9).unwrap()),
+        Gains::uniform(100.0, 20.0),
+    ))
+    .unwrap();
+    let t32 = c32.step(
+        &mut ControllerState::new(),
+        &m.cast::<f32>(),
+        &r.cast::<f32>(),
+    );
+    assert!(t32.flags.is_empty() && t64.flags.is_empty());
+    let diff = (t32.tau.map(f64::from) - t64.tau).amax();
+    assert!(
+        diff < 1e-3 * t64.tau.amax(),
+        "f32 {:?} vs f64 {:?}",
+        t32.tau,
+        t64.tau
+    );
+}

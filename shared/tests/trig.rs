@@ -29,6 +29,22 @@ fn bounded_for_many_turns() {
 }
 
 #[test]
+fn huge_angles_stay_exact_up_to_1e9_rad_and_beyond() {
+    // Issue 8: the fast path left [−1, 1] beyond ~1.7e7 rad and was off by 1e-3 from ~1.3e5.
+    for (lo, hi) in [(8192.0, 2e5), (1e7, 2e7), (9.9e8, 1.0e9), (-1.0e9, -9.9e8)] {
+        let w = worst_error(lo, hi, 200_000);
+        println!("sincos_f32 worst absolute error on [{lo:e}, {hi:e}] rad: {w:.3e}");
+        assert!(w < 6e-8, "[{lo}, {hi}]: worst error {w:e}");
+    }
+    for x in [1e9f32, 3.0e38, -3.0e38, f32::MAX] {
+        let (s, c) = sincos_f32(x);
+        let xd = f64::from(x);
+        assert!((f64::from(s) - xd.sin()).abs() < 6e-8, "{x}");
+        assert!((f64::from(c) - xd.cos()).abs() < 6e-8, "{x}");
+    }
+}
+
+#[test]
 fn exact_at_quadrant_points_and_signs() {
     use std::f32::consts::{FRAC_PI_2, PI};
     assert_eq!(sincos_f32(0.0), (0.0, 1.0));
