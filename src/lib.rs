@@ -8,6 +8,7 @@ pub mod alloc_count;
 pub mod arms;
 pub mod golden;
 pub mod ipc;
+pub mod output;
 pub mod paper_cases;
 pub mod report;
 pub mod rt;

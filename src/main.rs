@@ -528,7 +528,8 @@ fn main() -> ExitCode {
 fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
     let dir = out
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("out").join(&sc.name));
+        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, ""));
+    let _lock = armloop::output::OutputLock::acquire(&dir)?;
     let run = sim::simulate(sc).map_err(|e| e.to_string())?;
     let s = report::write_all(&dir, &sc.name, &run).map_err(|e| e.to_string())?;
     let n = &s.norm;

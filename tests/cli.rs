@@ -369,3 +369,52 @@ fn bad_flags_get_one_line_and_exit_code_2() {
     assert_eq!(code, 0);
     assert!(out.contains("--period-us"));
 }
+
+#[test]
+fn the_output_directory_comes_from_a_sanitised_name_and_is_locked() {
+    let dir = tempfile::tempdir().unwrap();
+    // Issue 8: name = "../../x" or an absolute path wrote outside out/.
+    for (name, expect) in [("../../x", "_.._x"), ("/tmp/abs", "_tmp_abs")] {
+        let text = GOOD.replace("name = \"cli\"", &format!("name = \"{name}\""));
+        let sc = write(dir.path(), "n.toml", &text);
+        let out = Command::new(env!("CARGO_BIN_EXE_armloop"))
+            .args(["sim", &sc])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            dir.path().join("out").join(expect).join("log.csv").exists(),
+            "{name}"
+        );
+        // The lock is released when the run ends.
+        assert!(!dir
+            .path()
+            .join("out")
+            .join(expect)
+            .join("armloop.lock")
+            .exists());
+    }
+    assert!(!dir.path().join("x").exists() && !Path::new("/tmp/abs").join("log.csv").exists());
+
+    // Issue 8: two runs writing to the same --out interleaved one file; now the second is
+    // refused while the first holds the directory.
+    let sc = write(dir.path(), "good.toml", GOOD);
+    let held = dir.path().join("held");
+    let lock = armloop::output::OutputLock::acquire(&held).unwrap();
+    let (code, _, stderr) = armloop(&["sim", &sc, "--out", held.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("in use by another run"), "{stderr}");
+    assert!(!held.join("log.csv").exists());
+    drop(lock);
+    let (code, _, stderr) = armloop(&["sim", &sc, "--out", held.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    // A lock whose holder is gone is taken over.
+    std::fs::write(held.join("armloop.lock"), "4000000000\n").unwrap();
+    let (code, _, stderr) = armloop(&["sim", &sc, "--out", held.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+}

@@ -135,7 +135,7 @@ pub fn run(
     if removed > 0 {
         eprintln!("run: removed the resources of {removed} dead iceoryx2 node(s)");
     }
-    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    let _lock = crate::output::OutputLock::acquire(out)?;
     let prefix = unique_prefix();
     let two = rt::cpus() >= 2 && o.pin;
     let (plant_cpu, ctl_cpu) = if two {
@@ -319,5 +319,5 @@ pub fn format_report(r: &RunReport) -> String {
 
 /// Where `run` writes when no --out is given.
 pub fn default_out(sc: &crate::Scenario) -> PathBuf {
-    PathBuf::from("out").join(format!("{}-run", sc.name))
+    crate::output::default_dir(&sc.name, "-run")
 }
