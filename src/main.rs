@@ -387,6 +387,7 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             };
             let opts = PlantOptions {
+                token: armloop::ipc::run_token_from_env(),
                 service,
                 rt: rt.options(),
                 connect_timeout,
@@ -422,6 +423,7 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             };
             let opts = ControllerOptions {
+                token: armloop::ipc::run_token_from_env(),
                 service,
                 wait,
                 guard_us,

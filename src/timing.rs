@@ -146,4 +146,7 @@ pub struct Counts {
     pub rearms: u64,
     /// Log records dropped because the log queue was full.
     pub log_drops: u64,
+    /// Commands not from this run's controller for this arm (another token, arm id, or a
+    /// sequence number ahead of the tick): counted, never applied.
+    pub foreign: u64,
 }

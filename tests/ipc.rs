@@ -484,3 +484,107 @@ fn a_refused_realtime_setting_warns_and_strict_makes_it_an_error() {
         "{err}"
     );
 }
+
+#[test]
+fn an_intruder_cannot_publish_into_a_live_loop() {
+    // Issue 8: a second process published NaN or 2000 N·m into a running loop, or a fake
+    // state with END, and the run still reported "ok". Each message service now takes one
+    // publisher: the intruder's ports are refused while plant and controller run.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let (sc_s, svc, out, out_s) = setup(dir.path(), 3.0, "");
+    let ctl = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+    let plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+    let node = armloop::ipc::node("armloop-intruder").unwrap();
+    let services = armloop::ipc::Services::open(&node, &svc).unwrap();
+    let start = Instant::now();
+    while !(services.controller_connected() && services.plant_connected()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "the loop never connected"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mut refused = 0;
+    for _ in 0..50 {
+        let fake_controller = services.controller_ports();
+        let fake_plant = services.plant_ports();
+        refused += u32::from(fake_controller.is_err()) + u32::from(fake_plant.is_err());
+        if let Ok(p) = fake_controller {
+            // Had it connected, this is what it would have sent.
+            let cmd = armloop_shared::msg::TorqueCommand::new(
+                0,
+                0,
+                0,
+                &armloop_shared::SVector::<f64, 2>::repeat(f64::NAN),
+                0,
+                0,
+                0,
+            );
+            let _ = p.publish(cmd);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(refused, 100, "an intruder's publisher was accepted");
+    drop(services);
+    drop(node);
+    let (p, _) = both_succeed(plant, ctl, Duration::from_secs(30));
+    let t = json(&out.join("timing.json"));
+    check_accounting(&t, 3000);
+    assert_eq!(t["counts"]["foreign"], 0, "{t}");
+    assert_eq!(t["loop_allocations"], 0, "{t}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["rejected"], 0, "{s}");
+    let _ = p;
+}
+
+#[test]
+fn a_controller_without_the_runs_token_is_never_obeyed() {
+    // The plant and the controller of different runs (tokens) on one service: the controller
+    // drops every state, the plant never applies a command of the other run, misses every
+    // tick and holds the arm in its safe stop.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let (sc_s, svc, out, out_s) = setup(dir.path(), 1.0, "");
+    let ctl = Command::new(exe())
+        .args([
+            "controller",
+            &sc_s,
+            "--service",
+            &svc,
+            "--out",
+            &out_s,
+            "--plant-timeout",
+            "0.5",
+        ])
+        .env("ARMLOOP_RUN_TOKEN", "bbbb")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let plant = Command::new(exe())
+        .args(["plant", &sc_s, "--service", &svc, "--out", &out_s])
+        .env("ARMLOOP_RUN_TOKEN", "aaaa")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let p = wait_with_timeout(plant, Duration::from_secs(30));
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let _ = wait_with_timeout(ctl, Duration::from_secs(30));
+    let t = json(&out.join("timing.json"));
+    assert_eq!(t["counts"]["on_time"], 0, "{t}");
+    assert_eq!(t["counts"]["misses"], 1000, "{t}");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["safety"]["safe_stops"], 1, "{s}");
+    assert_eq!(s["ok"], false, "{s}");
+    assert!(
+        s["status"].as_str().unwrap().contains("missed commands"),
+        "{s}"
+    );
+    let c = json(&out.join("controller.json"));
+    assert_eq!(c["steps"], 0, "{c}");
+    assert!(c["refused"]["foreign"].as_u64().unwrap() > 0, "{c}");
+}

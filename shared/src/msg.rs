@@ -7,9 +7,13 @@
 //! [`MAX_TASK`] task dimensions, with the counts in use and an arm identity (a hash of the
 //! plant's model) so that a plant and a controller built for different arms refuse each other.
 //! A change of layout must change the version in the type name, so that two processes of
-//! different versions refuse to connect.
+//! different versions refuse to connect. Both carry the run's `token`, a random number the
+//! launcher hands to both processes: each side drops any message without it. The bytes of a
+//! message on a socket are its fields in order, little-endian, as in the tables
+//! ([`PlantState::to_le_bytes`], [`PlantState::from_le_bytes`] and the same on
+//! [`TorqueCommand`]); decoding never fails on content, only on length.
 //!
-//! [`PlantState`] (376 bytes, 8-byte aligned), published by the plant at every tick:
+//! [`PlantState`] (384 bytes, 8-byte aligned), published by the plant at every tick:
 //!
 //! | offset | field | type | unit |
 //! |---|---|---|---|
@@ -17,28 +21,30 @@
 //! | 8 | `publish_ns` | u64 | CLOCK_MONOTONIC at publish, ns |
 //! | 16 | `t` | f64 | simulated time, s |
 //! | 24 | `arm_id` | u64 | identity of the plant's arm model |
-//! | 32 | `q` | [f64; 8] | rad (first `joints` entries used) |
-//! | 96 | `qd` | [f64; 8] | rad/s |
-//! | 160 | `qdd` | [f64; 8] | rad/s², under the previous command |
-//! | 224 | `x` | [f64; 6] | m, rad (first `task` entries used) |
-//! | 272 | `xd` | [f64; 6] | m/s, rad/s |
-//! | 320 | `xdd` | [f64; 6] | m/s², rad/s², under the previous command |
-//! | 368 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
-//! | 372 | `joints` | u16 | N |
-//! | 374 | `task` | u16 | D |
+//! | 32 | `token` | u64 | the run's token |
+//! | 40 | `q` | [f64; 8] | rad (first `joints` entries used) |
+//! | 104 | `qd` | [f64; 8] | rad/s |
+//! | 168 | `qdd` | [f64; 8] | rad/s², under the previous command |
+//! | 232 | `x` | [f64; 6] | m, rad (first `task` entries used) |
+//! | 280 | `xd` | [f64; 6] | m/s, rad/s |
+//! | 328 | `xdd` | [f64; 6] | m/s², rad/s², under the previous command |
+//! | 376 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
+//! | 380 | `joints` | u16 | N |
+//! | 382 | `task` | u16 | D |
 //!
-//! [`TorqueCommand`] (96 bytes, 8-byte aligned), published by the controller in answer:
+//! [`TorqueCommand`] (104 bytes, 8-byte aligned), published by the controller in answer:
 //!
 //! | offset | field | type | unit |
 //! |---|---|---|---|
 //! | 0 | `seq` | u64 | the `PlantState::seq` it answers |
 //! | 8 | `arm_id` | u64 | the controller's idea of the arm |
-//! | 16 | `tau` | [f64; 8] | N·m (first `joints` entries used) |
-//! | 80 | `compute_ns` | u64 | controller step time, ns |
-//! | 88 | `flags` | u16 | the controller's `Flags` bits |
-//! | 90 | `error` | u16 | `StepError` code, 0 for none |
-//! | 92 | `joints` | u16 | N |
-//! | 94 | `reserved` | u16 | 0 |
+//! | 16 | `token` | u64 | the run's token |
+//! | 24 | `tau` | [f64; 8] | N·m (first `joints` entries used) |
+//! | 88 | `compute_ns` | u64 | controller step time, ns |
+//! | 96 | `flags` | u16 | the controller's `Flags` bits |
+//! | 98 | `error` | u16 | `StepError` code, 0 for none |
+//! | 100 | `joints` | u16 | N |
+//! | 102 | `reserved` | u16 | 0 |
 #![allow(unsafe_code)] // The ZeroCopySend derive emits `unsafe impl`; see the SAFETY note below.
 
 use crate::Measurement;
@@ -60,7 +66,7 @@ pub const MAX_TASK: usize = 6;
 #[cfg_attr(
     feature = "ipc",
     derive(iceoryx2_bb_derive_macros::ZeroCopySend),
-    type_name("armloop.PlantState.v2")
+    type_name("armloop.PlantState.v3")
 )]
 pub struct PlantState {
     /// Tick index k.
@@ -71,6 +77,8 @@ pub struct PlantState {
     pub t: f64,
     /// Identity of the plant's arm model.
     pub arm_id: u64,
+    /// The run's token.
+    pub token: u64,
     /// Joint angles, rad.
     pub q: [f64; MAX_JOINTS],
     /// Joint velocities, rad/s.
@@ -97,13 +105,15 @@ pub struct PlantState {
 #[cfg_attr(
     feature = "ipc",
     derive(iceoryx2_bb_derive_macros::ZeroCopySend),
-    type_name("armloop.TorqueCommand.v2")
+    type_name("armloop.TorqueCommand.v3")
 )]
 pub struct TorqueCommand {
     /// The `seq` of the state this answers.
     pub seq: u64,
     /// The controller's idea of the arm.
     pub arm_id: u64,
+    /// The run's token.
+    pub token: u64,
     /// Joint torques, N·m.
     pub tau: [f64; MAX_JOINTS],
     /// Time the controller step took, ns.
@@ -118,8 +128,8 @@ pub struct TorqueCommand {
     pub reserved: u16,
 }
 
-const _: () = assert!(core::mem::size_of::<PlantState>() == 376);
-const _: () = assert!(core::mem::size_of::<TorqueCommand>() == 96);
+const _: () = assert!(core::mem::size_of::<PlantState>() == PlantState::WIRE_BYTES);
+const _: () = assert!(core::mem::size_of::<TorqueCommand>() == TorqueCommand::WIRE_BYTES);
 const _: () = assert!(core::mem::align_of::<PlantState>() == 8);
 
 fn pack<const L: usize, const M: usize>(v: &crate::SVector<f64, L>) -> [f64; M] {
@@ -134,11 +144,15 @@ impl PlantState {
     /// The last sample of the run: the controller should exit.
     pub const END: u32 = 1 << 1;
 
-    /// The message for measurement `m` at tick `seq` of the arm `arm_id`.
+    /// Bytes on a socket.
+    pub const WIRE_BYTES: usize = 384;
+
+    /// The message for measurement `m` at tick `seq` of the arm `arm_id` in the run `token`.
     pub fn new<const N: usize, const D: usize>(
         seq: u64,
         publish_ns: u64,
         arm_id: u64,
+        token: u64,
         m: &Measurement<f64, N, D>,
         flags: u32,
     ) -> Self {
@@ -148,6 +162,7 @@ impl PlantState {
             publish_ns,
             t: m.t,
             arm_id,
+            token,
             q: pack(&m.q),
             qd: pack(&m.qd),
             qdd: pack(&m.qdd),
@@ -180,10 +195,14 @@ impl PlantState {
 }
 
 impl TorqueCommand {
-    /// The command for tick `seq` with torques `tau`.
+    /// Bytes on a socket.
+    pub const WIRE_BYTES: usize = 104;
+
+    /// The command for tick `seq` with torques `tau`, in the run `token`.
     pub fn new<const N: usize>(
         seq: u64,
         arm_id: u64,
+        token: u64,
         tau: &crate::SVector<f64, N>,
         compute_ns: u64,
         flags: u16,
@@ -193,6 +212,7 @@ impl TorqueCommand {
         Self {
             seq,
             arm_id,
+            token,
             tau: pack(tau),
             compute_ns,
             flags,
@@ -205,5 +225,136 @@ impl TorqueCommand {
     /// The torques, or `None` when the command is for another joint count.
     pub fn torque<const N: usize>(&self) -> Option<crate::SVector<f64, N>> {
         (usize::from(self.joints) == N).then(|| crate::SVector::from_fn(|i, _| self.tau[i]))
+    }
+}
+
+/// Little-endian field writer and reader over a byte buffer.
+struct Wire<'a> {
+    buf: &'a mut [u8],
+    at: usize,
+}
+
+impl Wire<'_> {
+    fn put(&mut self, b: &[u8]) {
+        self.buf[self.at..self.at + b.len()].copy_from_slice(b);
+        self.at += b.len();
+    }
+}
+
+struct Read<'a> {
+    buf: &'a [u8],
+    at: usize,
+}
+
+impl Read<'_> {
+    fn take<const K: usize>(&mut self) -> [u8; K] {
+        let mut a = [0u8; K];
+        a.copy_from_slice(&self.buf[self.at..self.at + K]);
+        self.at += K;
+        a
+    }
+    fn u64(&mut self) -> u64 {
+        u64::from_le_bytes(self.take())
+    }
+    fn f64(&mut self) -> f64 {
+        f64::from_le_bytes(self.take())
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.take())
+    }
+    fn u16(&mut self) -> u16 {
+        u16::from_le_bytes(self.take())
+    }
+    fn arr<const K: usize>(&mut self) -> [f64; K] {
+        core::array::from_fn(|_| self.f64())
+    }
+}
+
+impl PlantState {
+    /// The fields in order, little-endian.
+    pub fn to_le_bytes(&self) -> [u8; Self::WIRE_BYTES] {
+        let mut b = [0u8; Self::WIRE_BYTES];
+        let mut w = Wire { buf: &mut b, at: 0 };
+        for v in [
+            self.seq,
+            self.publish_ns,
+            self.t.to_bits(),
+            self.arm_id,
+            self.token,
+        ] {
+            w.put(&v.to_le_bytes());
+        }
+        for v in [&self.q[..], &self.qd[..], &self.qdd[..]] {
+            v.iter().for_each(|x| w.put(&x.to_le_bytes()));
+        }
+        for v in [&self.x[..], &self.xd[..], &self.xdd[..]] {
+            v.iter().for_each(|x| w.put(&x.to_le_bytes()));
+        }
+        w.put(&self.flags.to_le_bytes());
+        w.put(&self.joints.to_le_bytes());
+        w.put(&self.task.to_le_bytes());
+        b
+    }
+
+    /// Decodes [`to_le_bytes`](Self::to_le_bytes); `None` when `b` has another length. Any
+    /// content decodes (checking it is the receiver's job: [`measurement`](Self::measurement)
+    /// checks the shape, the controller the token and the sequence).
+    pub fn from_le_bytes(b: &[u8]) -> Option<Self> {
+        if b.len() != Self::WIRE_BYTES {
+            return None;
+        }
+        let mut r = Read { buf: b, at: 0 };
+        Some(Self {
+            seq: r.u64(),
+            publish_ns: r.u64(),
+            t: r.f64(),
+            arm_id: r.u64(),
+            token: r.u64(),
+            q: r.arr(),
+            qd: r.arr(),
+            qdd: r.arr(),
+            x: r.arr(),
+            xd: r.arr(),
+            xdd: r.arr(),
+            flags: r.u32(),
+            joints: r.u16(),
+            task: r.u16(),
+        })
+    }
+}
+
+impl TorqueCommand {
+    /// The fields in order, little-endian.
+    pub fn to_le_bytes(&self) -> [u8; Self::WIRE_BYTES] {
+        let mut b = [0u8; Self::WIRE_BYTES];
+        let mut w = Wire { buf: &mut b, at: 0 };
+        for v in [self.seq, self.arm_id, self.token] {
+            w.put(&v.to_le_bytes());
+        }
+        self.tau.iter().for_each(|x| w.put(&x.to_le_bytes()));
+        w.put(&self.compute_ns.to_le_bytes());
+        for v in [self.flags, self.error, self.joints, self.reserved] {
+            w.put(&v.to_le_bytes());
+        }
+        b
+    }
+
+    /// Decodes [`to_le_bytes`](Self::to_le_bytes); `None` when `b` has another length.
+    pub fn from_le_bytes(b: &[u8]) -> Option<Self> {
+        if b.len() != Self::WIRE_BYTES {
+            return None;
+        }
+        let mut r = Read { buf: b, at: 0 };
+        Some(Self {
+            seq: r.u64(),
+            arm_id: r.u64(),
+            token: r.u64(),
+            tau: r.arr(),
+            compute_ns: r.u64(),
+            flags: r.u16(),
+            error: r.u16(),
+            joints: r.u16(),
+            reserved: r.u16(),
+        })
     }
 }

@@ -43,94 +43,10 @@ pub struct BenchRow {
     pub answer_cpu: f64,
 }
 
-/// Bytes of a state on a socket: every field of [`PlantState`] in order, little-endian.
-const STATE_BYTES: usize = 376;
+/// Bytes of a state on a socket.
+const STATE_BYTES: usize = PlantState::WIRE_BYTES;
 /// Bytes of a command on a socket.
-const COMMAND_BYTES: usize = 96;
-
-fn encode_state(s: &PlantState) -> [u8; STATE_BYTES] {
-    let mut b = [0u8; STATE_BYTES];
-    let mut at = 0;
-    let mut put = |bytes: &[u8]| {
-        b[at..at + bytes.len()].copy_from_slice(bytes);
-        at += bytes.len();
-    };
-    put(&s.seq.to_le_bytes());
-    put(&s.publish_ns.to_le_bytes());
-    put(&s.t.to_le_bytes());
-    put(&s.arm_id.to_le_bytes());
-    for v in [
-        &s.q[..],
-        &s.qd[..],
-        &s.qdd[..],
-        &s.x[..],
-        &s.xd[..],
-        &s.xdd[..],
-    ] {
-        for x in v {
-            put(&x.to_le_bytes());
-        }
-    }
-    put(&s.flags.to_le_bytes());
-    put(&s.joints.to_le_bytes());
-    put(&s.task.to_le_bytes());
-    b
-}
-
-fn decode_state(b: &[u8; STATE_BYTES]) -> PlantState {
-    let mut at = 0;
-    let mut u64s = || {
-        let v = u64::from_le_bytes(b[at..at + 8].try_into().unwrap_or([0; 8]));
-        at += 8;
-        v
-    };
-    let seq = u64s();
-    let publish_ns = u64s();
-    let t = f64::from_bits(u64s());
-    let arm_id = u64s();
-    let mut arr8 = [[0.0; 8]; 3];
-    for a in arr8.iter_mut() {
-        for x in a.iter_mut() {
-            *x = f64::from_bits(u64s());
-        }
-    }
-    let mut arr6 = [[0.0; 6]; 3];
-    for a in arr6.iter_mut() {
-        for x in a.iter_mut() {
-            *x = f64::from_bits(u64s());
-        }
-    }
-    let tail = &b[368..];
-    PlantState {
-        seq,
-        publish_ns,
-        t,
-        arm_id,
-        q: arr8[0],
-        qd: arr8[1],
-        qdd: arr8[2],
-        x: arr6[0],
-        xd: arr6[1],
-        xdd: arr6[2],
-        flags: u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]),
-        joints: u16::from_le_bytes([tail[4], tail[5]]),
-        task: u16::from_le_bytes([tail[6], tail[7]]),
-    }
-}
-
-fn encode_command(c: &TorqueCommand) -> [u8; COMMAND_BYTES] {
-    let mut b = [0u8; COMMAND_BYTES];
-    b[0..8].copy_from_slice(&c.seq.to_le_bytes());
-    b[8..16].copy_from_slice(&c.arm_id.to_le_bytes());
-    for (i, x) in c.tau.iter().enumerate() {
-        b[16 + 8 * i..24 + 8 * i].copy_from_slice(&x.to_le_bytes());
-    }
-    b[80..88].copy_from_slice(&c.compute_ns.to_le_bytes());
-    b[88..90].copy_from_slice(&c.flags.to_le_bytes());
-    b[90..92].copy_from_slice(&c.error.to_le_bytes());
-    b[92..94].copy_from_slice(&c.joints.to_le_bytes());
-    b
-}
+const COMMAND_BYTES: usize = TorqueCommand::WIRE_BYTES;
 
 /// The first state of the scenario's plant (what the socket rows send every tick).
 fn first_state(sc: &Scenario) -> Result<PlantState, String> {
@@ -148,6 +64,7 @@ fn first_state(sc: &Scenario) -> Result<PlantState, String> {
                 0,
                 0,
                 arms::arm_id::<A, N, D>(&arms.plant),
+                0,
                 &m,
                 0,
             ))
@@ -297,7 +214,9 @@ fn echo_loop<A: ArmModel<N, D>, const N: usize, const D: usize>(
         if n != STATE_BYTES {
             continue;
         }
-        let state = decode_state(&buf);
+        let Some(state) = PlantState::from_le_bytes(&buf) else {
+            continue;
+        };
         if state.flags & PlantState::END != 0 {
             break;
         }
@@ -306,8 +225,8 @@ fn echo_loop<A: ArmModel<N, D>, const N: usize, const D: usize>(
         };
         let t0 = now_ns();
         let (_, out) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
-        let c = TorqueCommand::new(state.seq, arm_id, &out.tau, now_ns() - t0, 0, 0);
-        let _ = s.send(&encode_command(&c));
+        let c = TorqueCommand::new(state.seq, arm_id, 0, &out.tau, now_ns() - t0, 0, 0);
+        let _ = s.send(&c.to_le_bytes());
     }
     Ok(())
 }
@@ -367,11 +286,14 @@ fn socket_row(
     for k in 0..ticks {
         sleep_until(next);
         let sent = now_ns();
-        let _ = s.send(&encode_state(&PlantState {
-            seq: k,
-            publish_ns: sent,
-            ..first
-        }));
+        let _ = s.send(
+            &PlantState {
+                seq: k,
+                publish_ns: sent,
+                ..first
+            }
+            .to_le_bytes(),
+        );
         let mut got = false;
         while now_ns() < sent + deadline {
             match s.recv(&mut buf) {
@@ -394,12 +316,15 @@ fn socket_row(
             next += (now - next).div_ceil(period) * period;
         }
     }
-    let _ = s.send(&encode_state(&PlantState {
-        seq: ticks,
-        publish_ns: now_ns(),
-        flags: PlantState::END,
-        ..first
-    }));
+    let _ = s.send(
+        &PlantState {
+            seq: ticks,
+            publish_ns: now_ns(),
+            flags: PlantState::END,
+            ..first
+        }
+        .to_le_bytes(),
+    );
     line.clear();
     std::io::BufRead::read_line(&mut stdout, &mut line).map_err(|e| e.to_string())?;
     let _ = child.wait();

@@ -44,6 +44,19 @@ pub struct ControllerOptions {
     pub plant_timeout: f64,
     /// Real-time settings of the loop thread.
     pub rt: RtOptions,
+    /// The run's token (from `ARMLOOP_RUN_TOKEN`).
+    pub token: u64,
+}
+
+/// States the controller dropped.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Refused {
+    /// Without the run's token.
+    pub foreign: u64,
+    /// With a sequence number not after the last one taken.
+    pub stale: u64,
+    /// With a sequence number further ahead than a live plant can be.
+    pub jumped: u64,
 }
 
 /// What `controller.json` holds.
@@ -57,6 +70,8 @@ pub struct ControllerReport {
     pub steps: u64,
     /// States skipped because a newer one was already waiting.
     pub skipped_states: u64,
+    /// States dropped: foreign, stale or jumped.
+    pub refused: Refused,
     /// The controller step, ns.
     pub compute: Percentiles,
     /// Sample published → controller saw it.
@@ -105,7 +120,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     out: &Path,
 ) -> Result<ControllerReport, String> {
     let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
-    let ports = services.controller_ports()?;
+    let ports = services.controller_ports_within(Duration::from_secs(5))?;
     let mut ctl =
         crate::sim::scenario_controller::<T, A, N, D>(sc, arms).map_err(|e| e.to_string())?;
     let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
@@ -119,6 +134,10 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut steps = 0u64;
     let mut skipped = 0u64;
     let mut last_seq: Option<u64> = None;
+    // A live plant publishes one state a period: more than a plant timeout's worth ahead of
+    // the last one is not a state of this run.
+    let max_jump = (timeout / period.max(1)).max(1000);
+    let mut refused = Refused::default();
     let mut last_publish = 0u64;
     let mut last_seen = now_ns();
     let mut allocs_before = None;
@@ -140,12 +159,26 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             }
         }
         let state: PlantState = loop {
-            let (newest, n) = ports.newest_state()?;
+            // Only the run's states, in order: a state without the token, or whose sequence
+            // goes back or jumps further than a live plant can, is dropped and counted. (The
+            // first state may have any sequence: a restarted controller joins mid-run.)
+            let (newest, n) = ports.newest_state(|s| {
+                if s.token != opts.token {
+                    refused.foreign += 1;
+                    false
+                } else if last_seq.is_some_and(|l| s.seq <= l) {
+                    refused.stale += 1;
+                    false
+                } else if last_seq.is_some_and(|l| s.seq > l + 1 + max_jump) {
+                    refused.jumped += 1;
+                    false
+                } else {
+                    true
+                }
+            })?;
             skipped += n;
             if let Some(s) = newest {
-                if last_seq.is_none_or(|l| s.seq > l) || s.flags & PlantState::END != 0 {
-                    break s;
-                }
+                break s;
             }
             let now = now_ns();
             // Before the first state, allow the plant its start-up (it waits for us to connect).
@@ -168,6 +201,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
                     opts.wait,
                     steps,
                     skipped,
+                    refused,
                     &compute,
                     &pickup,
                     allocs,
@@ -211,6 +245,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         ports.publish(TorqueCommand::new(
             state.seq,
             arm_id,
+            opts.token,
             &out_tick.tau,
             dt,
             cmd.flags.bits(),
@@ -228,7 +263,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     alloc_count::use_pool(false);
     let exit = "plant ended the run".to_string();
     finish(
-        out, exit, opts.wait, steps, skipped, &compute, &pickup, allocs, loans, warnings,
+        out, exit, opts.wait, steps, skipped, refused, &compute, &pickup, allocs, loans, warnings,
     )
 }
 
@@ -239,6 +274,7 @@ fn finish(
     wait: WaitStrategy,
     steps: u64,
     skipped_states: u64,
+    refused: Refused,
     compute: &Latency,
     pickup: &Latency,
     loop_allocations: u64,
@@ -251,6 +287,7 @@ fn finish(
         wait,
         steps,
         skipped_states,
+        refused,
         compute: compute.percentiles(),
         pickup: pickup.percentiles(),
         cpu_s: [u as f64 / 1e9, s as f64 / 1e9],

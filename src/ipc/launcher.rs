@@ -115,10 +115,11 @@ pub fn unique_prefix() -> String {
     format!("armloop/{}-{}", std::process::id(), now_ns())
 }
 
-fn spawn(args: &[String]) -> Result<Child, String> {
+fn spawn(args: &[String], token: u64) -> Result<Child, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     Command::new(exe)
         .args(args)
+        .env(super::TOKEN_ENV, format!("{token:016x}"))
         .stdin(Stdio::null())
         .spawn()
         .map_err(|e| format!("spawn {}: {e}", args[0]))
@@ -137,6 +138,7 @@ pub fn run(
     }
     let _lock = crate::output::OutputLock::acquire(out)?;
     let prefix = unique_prefix();
+    let token = super::new_run_token();
     let two = rt::cpus() >= 2 && o.pin;
     let (plant_cpu, ctl_cpu) = if two {
         (Some(0), Some(1))
@@ -157,7 +159,7 @@ pub fn run(
         format!("{:?}", o.wait).to_lowercase(),
     ];
     ctl_args.extend(rt_args(o, ctl_cpu));
-    let mut controller = spawn(&ctl_args)?;
+    let mut controller = spawn(&ctl_args, token)?;
     let mut plant_args = vec![
         "plant".to_string(),
         sc_path,
@@ -167,7 +169,7 @@ pub fn run(
         out_s,
     ];
     plant_args.extend(rt_args(o, plant_cpu));
-    let mut plant = match spawn(&plant_args) {
+    let mut plant = match spawn(&plant_args, token) {
         Ok(p) => p,
         Err(e) => {
             let _ = controller.kill();
@@ -279,7 +281,8 @@ pub fn format_report(r: &RunReport) -> String {
     }
     s.push_str(&format!(
         "\nmisses {} ({:.4} %), longest run {}, late arrivals {}, skipped slots {}, on time {}; \
-         success rate (100 ticks) min {:.2}\nsafe stops {} ({} ticks), re-arms {}; log drops {}\n",
+         success rate (100 ticks) min {:.2}\nsafe stops {} ({} ticks), re-arms {}; log drops {}; \
+         foreign commands {}, states refused by the controller {}\n",
         c.misses,
         100.0 * p.miss_rate,
         c.longest_miss_run,
@@ -290,7 +293,9 @@ pub fn format_report(r: &RunReport) -> String {
         c.safe_stops,
         c.safe_stop_ticks,
         c.rearms,
-        c.log_drops
+        c.log_drops,
+        c.foreign,
+        r.controller.refused.foreign + r.controller.refused.stale + r.controller.refused.jumped
     ));
     if let (Some(f), Some(ratio)) = (&r.floor, r.miss_ratio_to_floor) {
         s.push_str(&format!(

@@ -7,6 +7,15 @@
 //! - `<prefix>/wake`: an event the plant notifies after each state, for the controller's
 //!   `event` wait strategy. A notification can be dropped while its sample still arrives, so
 //!   the controller always drains the subscriber instead of counting wake-ups.
+//!
+//! Trust: each message service allows one publisher, so no third process can publish into a
+//! run; every message carries the run's token (from `ARMLOOP_RUN_TOKEN`, which the launcher
+//! sets for both children and does not put on their command lines), and each side drops and
+//! counts messages without it. The plant applies nothing it has not checked (the safety layer
+//! rejects non-finite and over-limit torques); the controller drops states whose sequence goes
+//! backwards or jumps further ahead than a live plant can. The token guards against mistakes
+//! and stray processes, not against a hostile process of the same user, which could read it
+//! from /proc (as it could ptrace either process).
 pub mod bench;
 pub mod controller_proc;
 pub mod launcher;
@@ -20,6 +29,32 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+/// The environment variable that carries the run's token to the plant and the controller.
+pub const TOKEN_ENV: &str = "ARMLOOP_RUN_TOKEN";
+
+/// The run's token from [`TOKEN_ENV`] (0 when unset: a plant and a controller started by hand
+/// without it still match each other).
+pub fn run_token_from_env() -> u64 {
+    std::env::var(TOKEN_ENV)
+        .ok()
+        .and_then(|v| u64::from_str_radix(v.trim(), 16).ok())
+        .unwrap_or(0)
+}
+
+/// A fresh token: 64 bits from the kernel's random source, or, failing that, a hash of the
+/// time and pid.
+pub fn new_run_token() -> u64 {
+    let mut b = [0u8; 8];
+    if std::fs::File::open("/dev/urandom")
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b))
+        .is_ok()
+    {
+        return u64::from_le_bytes(b) | 1;
+    }
+    let x = crate::rt::now_ns() ^ (u64::from(std::process::id()) << 32);
+    x.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1
+}
 
 /// An error of the IPC layer, as text for the report.
 pub type IpcError = String;
@@ -91,12 +126,13 @@ pub struct Services {
 impl Services {
     /// Opens or creates the services of `prefix`.
     pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, IpcError> {
-        // Room for a restarted controller while a dead one's ports still linger.
+        // One publisher per direction: a second process cannot publish into a run (its
+        // publisher is refused), and dead nodes' ports are removed before a run starts.
         let state = node
             .service_builder(&service_name(prefix, "state")?)
             .publish_subscribe::<PlantState>()
-            .max_publishers(2)
-            .max_subscribers(4)
+            .max_publishers(1)
+            .max_subscribers(1)
             .subscriber_max_buffer_size(16)
             .history_size(0)
             .open_or_create()
@@ -104,8 +140,8 @@ impl Services {
         let command = node
             .service_builder(&service_name(prefix, "command")?)
             .publish_subscribe::<TorqueCommand>()
-            .max_publishers(4)
-            .max_subscribers(2)
+            .max_publishers(1)
+            .max_subscribers(1)
             .subscriber_max_buffer_size(16)
             .history_size(0)
             .open_or_create()
@@ -113,8 +149,8 @@ impl Services {
         let wake = node
             .service_builder(&service_name(prefix, "wake")?)
             .event()
-            .max_notifiers(2)
-            .max_listeners(4)
+            .max_notifiers(1)
+            .max_listeners(1)
             .open_or_create()
             .map_err(e("wake event"))?;
         Ok(Self {
@@ -145,6 +181,26 @@ impl Services {
         })
     }
 
+    /// The controller's ports, retried for up to `patience` while the ports of a dead
+    /// controller still hold the one place each service has (they are removed by
+    /// [`cleanup_dead_nodes`], which each retry calls).
+    pub fn controller_ports_within(
+        &self,
+        patience: std::time::Duration,
+    ) -> Result<ControllerPorts, IpcError> {
+        let start = std::time::Instant::now();
+        loop {
+            match self.controller_ports() {
+                Ok(p) => return Ok(p),
+                Err(e) if start.elapsed() >= patience => return Err(e),
+                Err(_) => {
+                    cleanup_dead_nodes();
+                    std::thread::sleep(std::time::Duration::from_millis(20));
+                }
+            }
+        }
+    }
+
     /// The controller's ports.
     pub fn controller_ports(&self) -> Result<ControllerPorts, IpcError> {
         Ok(ControllerPorts {
@@ -164,6 +220,11 @@ impl Services {
                 .create()
                 .map_err(e("wake listener"))?,
         })
+    }
+
+    /// Whether a plant is connected: a state publisher exists.
+    pub fn plant_connected(&self) -> bool {
+        self.state.dynamic_config().number_of_publishers() > 0
     }
 
     /// Whether a controller is connected: a state subscriber and a command publisher exist.
@@ -214,12 +275,19 @@ impl ControllerPorts {
         Ok(())
     }
 
-    /// The newest state waiting, if any, and how many older ones were skipped.
+    /// The newest state waiting that `accept` takes, if any, and how many older accepted ones
+    /// were skipped. States `accept` refuses are dropped (it counts them).
     #[inline]
-    pub fn newest_state(&self) -> Result<(Option<PlantState>, u64), IpcError> {
+    pub fn newest_state(
+        &self,
+        mut accept: impl FnMut(&PlantState) -> bool,
+    ) -> Result<(Option<PlantState>, u64), IpcError> {
         let mut newest = None;
         let mut skipped = 0;
         while let Some(s) = self.state.receive().map_err(e("receive"))? {
+            if !accept(&s) {
+                continue;
+            }
             if newest.is_some() {
                 skipped += 1;
             }

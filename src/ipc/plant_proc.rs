@@ -30,6 +30,8 @@ pub struct PlantOptions {
     pub rt: RtOptions,
     /// How long to wait for a controller to connect, s.
     pub connect_timeout: f64,
+    /// The run's token (from `ARMLOOP_RUN_TOKEN`).
+    pub token: u64,
 }
 
 /// Timing of one tick, for `ticks.csv`.
@@ -191,7 +193,14 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             0
         };
         let published = now_ns();
-        ports.publish(PlantState::new(k, published, arm_id, &meas, state_flags))?;
+        ports.publish(PlantState::new(
+            k,
+            published,
+            arm_id,
+            opts.token,
+            &meas,
+            state_flags,
+        ))?;
 
         // Wait for the answer to k until the deadline, measured from the nominal slot (so a late
         // wake-up eats into it, as it would on a real robot); discard and count older answers.
@@ -203,9 +212,13 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
                 .receive()
                 .map_err(|e| format!("receive: {e}"))?
             {
-                if c.seq == k && c.arm_id == arm_id {
+                // Only this run's controller, for this arm: anything else is counted apart and
+                // never applied.
+                if c.token != opts.token || c.arm_id != arm_id || c.seq > k {
+                    counts.foreign += 1;
+                } else if c.seq == k {
                     answer = Some((*c, now_ns()));
-                } else if c.seq < k {
+                } else {
                     counts.late_arrivals += 1;
                 }
             }
@@ -296,6 +309,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
         counts.ticks,
         now_ns(),
         arm_id,
+        opts.token,
         &plant
             .measure()
             .unwrap_or(armloop_shared::Measurement::zeros()),
@@ -312,7 +326,8 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
 
     let mut run = Log::of(&RunResult { records, status });
     run.safety = Some(crate::report::SafetyReport::of(guard.state()));
-    write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
+    let summary =
+        write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
     let mut w = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
     for t in &timings {
         w.serialize(t).map_err(|e| e.to_string())?;
@@ -320,10 +335,8 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     w.flush().map_err(|e| e.to_string())?;
 
     let (u, s) = rt::cpu_time_ns();
-    let status_text = match run.status {
-        Status::Ok => "ok".to_string(),
-        Status::Diverged(d) => d.to_string(),
-    };
+    // "ok", "diverged at …" or "safe stop at …: cause", as the summary says.
+    let status_text = summary.status.clone();
     let report = PlantReport {
         name: sc.name.clone(),
         status: status_text,
