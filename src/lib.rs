@@ -6,6 +6,7 @@
 
 pub mod alloc_count;
 pub mod arms;
+pub mod fuzz;
 pub mod golden;
 pub mod ipc;
 pub mod output;

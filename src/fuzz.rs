@@ -1,0 +1,378 @@
+//! Fuzz targets: one body per input surface, each asserting what must hold for any input.
+//!
+//! - [`controller_step`]: a controller of any law, Ĵ error, precision and arm (the paper's
+//!   2-link arm, or the Panda one input in sixteen) on an arbitrary measurement and
+//!   reference, then the safety layer on its torque: no panic, a finite torque, the fallback
+//!   flagged for every non-finite input, the applied torque within the limits.
+//! - [`scenario_text`]: any bytes as a scenario file: an error or a scenario, never a panic.
+//! - [`message`]: any bytes as a state and a command off the wire, through the shape checks,
+//!   the controller and the safety layer: never a panic, never a non-finite torque applied.
+//!
+//! The same bodies run two ways: under libFuzzer (`fuzz/`, `cargo +nightly fuzz run
+//! controller_step`), and from [`drive`], a seeded generator that `tests/fuzz.rs` runs for a
+//! bounded count in CI (set `ARMLOOP_FUZZ_INPUTS` to run longer). Each body panics when an
+//! invariant fails, which both drivers report.
+use crate::arms::{self, ArmModel, Arms, Visit};
+use crate::scenario::Scenario;
+use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};
+use armloop_controller::{
+    ComputedTorque, Controller, ControllerConfig, ControllerState, Flags, Gains, JacobianModel,
+    Law, PaperLaw, Reference,
+};
+use armloop_shared::msg::{PlantState, TorqueCommand};
+use armloop_shared::{Chain, Dynamics, Measurement, Real, SVector, SerialArm, TwoLink};
+use std::sync::OnceLock;
+
+/// Reads values from fuzz bytes (zeros once they run out).
+pub struct Bytes<'a> {
+    data: &'a [u8],
+    at: usize,
+    chaos: u8,
+}
+
+impl<'a> Bytes<'a> {
+    /// A reader over `data`. Its first byte sets how often [`float`](Self::float) is special:
+    /// never (a plausible input, a quarter of inputs), one value in 32, or one in two.
+    pub fn new(data: &'a [u8]) -> Self {
+        let mut b = Self {
+            data,
+            at: 0,
+            chaos: 2,
+        };
+        b.chaos = b.byte() % 4;
+        b
+    }
+
+    /// The next byte.
+    pub fn byte(&mut self) -> u8 {
+        let b = self.data.get(self.at).copied().unwrap_or(0);
+        self.at += 1;
+        b
+    }
+
+    /// A float that is often special: one byte picks NaN, ±∞, ±0, ±f64::MAX, subnormals, huge
+    /// angles, raw bits, or a plausible value from the next two bytes.
+    pub fn float(&mut self) -> f64 {
+        let mut kind = self.byte();
+        let a = f64::from(u16::from_le_bytes([self.byte(), self.byte()]));
+        match self.chaos {
+            0 => kind = 11,
+            1 if kind >= 8 => kind = 11,
+            _ => {}
+        }
+        match kind % 16 {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => f64::NEG_INFINITY,
+            3 => 0.0,
+            4 => -0.0,
+            5 => f64::MAX,
+            6 => -f64::MAX,
+            7 => 5e-324,
+            8 => 1e9 * (a / 65535.0 - 0.5),
+            9 => {
+                let mut b = [0u8; 8];
+                b.iter_mut().for_each(|x| *x = self.byte());
+                f64::from_le_bytes(b)
+            }
+            10 => 1e6 * (a / 65535.0 - 0.5),
+            _ => 20.0 * (a / 65535.0 - 0.5),
+        }
+    }
+
+    /// A value in [lo, hi] from two bytes.
+    pub fn within(&mut self, lo: f64, hi: f64) -> f64 {
+        let a = f64::from(u16::from_le_bytes([self.byte(), self.byte()]));
+        lo + (hi - lo) * a / 65535.0
+    }
+}
+
+fn law<T: Real>(b: &mut Bytes) -> Law<T> {
+    match b.byte() % 3 {
+        0 => Law::Paper(PaperLaw {
+            relaxation: T::lit(b.within(0.01, 1.99)),
+        }),
+        1 => Law::ComputedTorque(ComputedTorque),
+        _ => Law::Paper(PaperLaw::literal()),
+    }
+}
+
+fn vector<T: Real, const L: usize>(b: &mut Bytes) -> SVector<T, L> {
+    SVector::from_fn(|_, _| T::lit(b.float()))
+}
+
+/// Steps one controller on one input and checks every invariant; returns the flags.
+fn step_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const D: usize>(
+    b: &mut Bytes,
+    arm: A,
+) -> Flags {
+    let jacobian: JacobianModel<T, A> = match b.byte() % 2 {
+        0 => JacobianModel::Scalar {
+            k: T::lit(b.within(0.0, 0.95)),
+        },
+        _ => JacobianModel::Exact,
+    };
+    let mut cfg = ControllerConfig::new(
+        arm,
+        jacobian,
+        law(b),
+        Gains::uniform(T::lit(b.within(0.0, 500.0)), T::lit(b.within(0.0, 50.0))),
+    );
+    let limit = b.within(1.0, 2000.0);
+    if b.byte() % 2 == 0 {
+        cfg.torque_limit = Some(SVector::repeat(T::lit(limit)));
+    }
+    let ctl = Controller::try_new(cfg).expect("fuzzed configs are valid by construction");
+    let m = Measurement::<T, N, D> {
+        t: T::lit(b.float()),
+        q: vector(b),
+        qd: vector(b),
+        qdd: vector(b),
+        x: vector(b),
+        xd: vector(b),
+        xdd: vector(b),
+    };
+    let r = Reference::<T, D> {
+        x: vector(b),
+        xd: vector(b),
+        xdd: vector(b),
+    };
+    let cmd = ctl.step(&mut ControllerState::new(), &m, &r);
+    assert!(
+        cmd.tau.iter().all(|x| x.is_finite()),
+        "non-finite torque {:?} for {m:?} {r:?}",
+        cmd.tau
+    );
+    let bad = m.first_non_finite().or_else(|| r.first_non_finite());
+    if bad.is_some() {
+        assert!(
+            cmd.flags
+                .contains(Flags::NON_FINITE_INPUT | Flags::FALLBACK)
+                && cmd.error.is_some(),
+            "non-finite input {bad:?} not flagged"
+        );
+    }
+    if let Some(l) = ctl.config().torque_limit {
+        assert!(cmd.tau.iter().zip(l.iter()).all(|(t, l)| t.abs() <= *l));
+    }
+    // The safety layer on its output, with the measured state as the robot sees it.
+    let tau = cmd.tau.map(|x| x.to_f64());
+    let q = m.q.map(|x| x.to_f64());
+    let qd = m.qd.map(|x| x.to_f64());
+    let g = vector::<f64, N>(b);
+    let out = safety::<N>().process(&mut SafetyState::new(), &q, &qd, &g, Some(&tau));
+    assert!(out.tau.iter().all(|x| x.is_finite() && x.abs() <= 1000.0));
+    cmd.flags
+}
+
+fn safety<const N: usize>() -> Safety<f64, N> {
+    let limits = JointLimits {
+        lower: SVector::repeat(-10.0),
+        upper: SVector::repeat(10.0),
+        velocity: SVector::repeat(10.0),
+        torque: SVector::repeat(1000.0),
+        torque_rate: SVector::repeat(1e5),
+    };
+    Safety::try_new(SafetyConfig::new(limits, 1e-3, SVector::repeat(10.0))).expect("valid")
+}
+
+/// The Panda, read once.
+fn panda() -> &'static Chain<f64, 7> {
+    static PANDA: OnceLock<Chain<f64, 7>> = OnceLock::new();
+    PANDA.get_or_init(|| {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/panda/panda.urdf");
+        let sel = armloop_urdf::Selection {
+            base: "panda_link0".into(),
+            tip: "panda_hand".into(),
+            tool: None,
+            locks: Vec::new(),
+        };
+        armloop_urdf::load(&path, &sel)
+            .expect("the shipped Panda loads")
+            .chain::<7>(armloop_urdf::URDF_GRAVITY)
+            .expect("the shipped Panda is a valid chain")
+    })
+}
+
+/// Loads what the targets share (the Panda), so that a driver can count allocations from the
+/// first input on.
+pub fn warm_up() {
+    let _ = panda();
+}
+
+/// The controller-step target in precision `T`.
+pub fn controller_step<T: Real>(data: &[u8]) -> Flags {
+    let mut b = Bytes::new(data);
+    match b.byte() % 16 {
+        0 => step_and_check::<T, _, 7, 6>(&mut b, panda().cast::<T>()),
+        1 => step_and_check::<T, _, 7, 3>(&mut b, panda().cast::<T>()),
+        _ => step_and_check::<T, _, 2, 2>(&mut b, TwoLink::<T>::paper()),
+    }
+}
+
+/// The scenario-file target: parse and validate any bytes; `Ok` means a valid scenario.
+pub fn scenario_text(data: &[u8]) -> bool {
+    match std::str::from_utf8(data) {
+        Ok(text) => match Scenario::parse(text) {
+            Ok(sc) => {
+                // A scenario that validates builds its typed arms and controller.
+                struct Build;
+                impl Visit for Build {
+                    type Out = ();
+                    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+                        self,
+                        sc: &Scenario,
+                        arms: Arms<A, N, D>,
+                    ) {
+                        arms::controller::<f64, A, N, D>(sc, &arms).expect("validated");
+                        arms::safety(sc, &arms).expect("validated");
+                    }
+                }
+                arms::dispatch(&sc, Build).expect("validated");
+                true
+            }
+            Err(e) => {
+                let line = e.to_string();
+                assert!(!line.contains('\n'), "a multi-line error: {line}");
+                false
+            }
+        },
+        Err(_) => false,
+    }
+}
+
+/// The wire target: a state and a command from the bytes, through every check on the way to
+/// the arm. Returns whether the state was for the 2-link shape.
+pub fn message(data: &[u8]) -> bool {
+    let (s, c) = data.split_at(data.len().min(PlantState::WIRE_BYTES));
+    let state = PlantState::from_le_bytes(s);
+    let command = TorqueCommand::from_le_bytes(c);
+    if let Some(st) = &state {
+        // The same bytes back.
+        assert_eq!(&st.to_le_bytes()[..], s);
+        let _ = st.measurement::<7, 6>();
+        let _ = st.measurement::<6, 3>();
+    }
+    if let Some(cmd) = &command {
+        assert_eq!(&cmd.to_le_bytes()[..], c);
+    }
+    let Some(m) = state.and_then(|s| s.measurement::<2, 2>()) else {
+        return false;
+    };
+    let arm = TwoLink::<f64>::paper();
+    let ctl: Controller<f64, TwoLink<f64>, 2, 2> = Controller::try_new(ControllerConfig::new(
+        arm,
+        JacobianModel::Scalar { k: 0.6 },
+        Law::Paper(PaperLaw::from_k_max(0.9).expect("valid")),
+        Gains::uniform(100.0, 20.0),
+    ))
+    .expect("valid");
+    let r = Reference {
+        x: m.x,
+        xd: m.xd,
+        xdd: m.xdd,
+    };
+    let own = ctl.step(&mut ControllerState::new(), &m, &r);
+    assert!(own.tau.iter().all(|x| x.is_finite()));
+    let tau = command.and_then(|c| c.torque::<2>());
+    let g = if m.q.iter().all(|x| x.is_finite()) {
+        arm.gravity(&m.q)
+    } else {
+        SVector::zeros()
+    };
+    let out = safety::<2>().process(&mut SafetyState::new(), &m.q, &m.qd, &g, tau.as_ref());
+    assert!(out.tau.iter().all(|x| x.is_finite() && x.abs() <= 1000.0));
+    true
+}
+
+/// A seeded source of fuzz inputs (splitmix64), for bounded runs without libFuzzer.
+pub struct Inputs {
+    state: u64,
+}
+
+impl Inputs {
+    /// A generator from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Fills `buf` with random bytes.
+    pub fn fill(&mut self, buf: &mut [u8]) {
+        for chunk in buf.chunks_mut(8) {
+            let r = self.next_u64().to_le_bytes();
+            chunk.copy_from_slice(&r[..chunk.len()]);
+        }
+    }
+}
+
+/// Runs `target` on `count` random inputs of `len` bytes from `seed`; returns how many ran.
+pub fn drive(target: impl Fn(&[u8]), count: u64, seed: u64, len: usize) -> u64 {
+    let mut inputs = Inputs::new(seed);
+    let mut buf = vec![0u8; len];
+    for _ in 0..count {
+        inputs.fill(&mut buf);
+        target(&buf);
+    }
+    count
+}
+
+/// A mutation of a valid scenario text: numbers replaced by special values, lines dropped or
+/// repeated, bytes flipped — the inputs a careless user writes.
+pub fn mutate_scenario(base: &str, inputs: &mut Inputs) -> String {
+    const SPECIAL: [&str; 14] = [
+        "nan",
+        "inf",
+        "-inf",
+        "0",
+        "-0.0",
+        "1e309",
+        "-1e308",
+        "5e-324",
+        "1e12",
+        "-1",
+        "\"x\"",
+        "[]",
+        "[1.0]",
+        "18446744073709551616",
+    ];
+    let mut lines: Vec<String> = base.lines().map(String::from).collect();
+    for _ in 0..1 + inputs.next_u64() % 3 {
+        let i = (inputs.next_u64() % lines.len() as u64) as usize;
+        match inputs.next_u64() % 5 {
+            0 | 1 => {
+                if let Some(eq) = lines[i].find('=') {
+                    let v = SPECIAL[(inputs.next_u64() % SPECIAL.len() as u64) as usize];
+                    lines[i] = format!("{}= {v}", &lines[i][..eq]);
+                }
+            }
+            2 => {
+                lines.remove(i);
+                if lines.is_empty() {
+                    lines.push(String::new());
+                }
+            }
+            3 => {
+                let l = lines[i].clone();
+                lines.insert(i, l);
+            }
+            _ => {
+                let mut bytes = lines[i].clone().into_bytes();
+                if !bytes.is_empty() {
+                    let j = (inputs.next_u64() % bytes.len() as u64) as usize;
+                    bytes[j] = (inputs.next_u64() % 128) as u8;
+                }
+                lines[i] = String::from_utf8_lossy(&bytes).into_owned();
+            }
+        }
+    }
+    lines.join("\n")
+}
