@@ -364,7 +364,9 @@ fn main() -> ExitCode {
                 Ok(r) => {
                     print!("{}", launcher::format_report(&r));
                     println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
-                    if r.exit_codes == [0, 0] {
+                    if r.interrupted {
+                        ExitCode::from(130) // as a shell reports a run stopped by SIGINT
+                    } else if r.exit_codes == [0, 0] {
                         ExitCode::SUCCESS
                     } else {
                         ExitCode::from(1)
@@ -532,8 +534,24 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
         .map(Path::to_path_buf)
         .unwrap_or_else(|| armloop::output::default_dir(&sc.name, ""));
     let _lock = armloop::output::OutputLock::acquire(&dir)?;
-    let run = sim::simulate(sc).map_err(|e| e.to_string())?;
-    let s = report::write_all(&dir, &sc.name, &run).map_err(|e| e.to_string())?;
+    // Streamed: rows go to disk as they are made, the summary is accumulated, and the run
+    // needs constant memory whatever its duration.
+    let (n, d) = sc.dims();
+    let mut sink = report::LogSink::create(&dir, &sc.name, n, d, sc.log_every)
+        .map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut io_error = None;
+    let (status, safety) = sim::simulate_each(sc, &mut |r| {
+        if let Err(e) = sink.push(r) {
+            io_error.get_or_insert(e);
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    if let Some(e) = io_error {
+        return Err(format!("writing {}: {e}", dir.display()));
+    }
+    let s = sink
+        .finish(status, Some(safety))
+        .map_err(|e| format!("writing {}: {e}", dir.display()))?;
     let n = &s.norm;
     println!("{}: {}", sc.name, s.status);
     println!(

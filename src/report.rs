@@ -3,6 +3,7 @@ use armloop_controller::Flags;
 use armloop_plant::{RunResult, Status, TickRecord};
 use armloop_shared::task_error;
 use serde::Serialize;
+use std::collections::VecDeque;
 use std::io::Write;
 use std::path::Path;
 
@@ -209,6 +210,8 @@ pub struct Summary {
     pub safe_stop: Option<SafeStopSummary>,
     /// The safety layer's counters.
     pub safety: Option<SafetyReport>,
+    /// Why the run stopped before its end, if it was interrupted (a signal).
+    pub interrupted: Option<String>,
 }
 
 /// The first safe stop of a run.
@@ -257,196 +260,348 @@ fn band(e0: f64) -> f64 {
     }
 }
 
-fn axis_summary(t: &[f64], e: &[f64], signed_ref: f64, band: f64) -> AxisSummary {
-    let end = t.last().copied().unwrap_or(0.0);
-    let initial = e.first().copied().unwrap_or(0.0);
-    let mut overshoot = 0.0;
-    let mut overshoot_time = None;
-    if signed_ref != 0.0 {
-        for (ti, ei) in t.iter().zip(e) {
-            let opp = -ei * signed_ref.signum();
-            if opp > overshoot {
-                overshoot = opp;
-                overshoot_time = Some(*ti);
-            }
+/// The figures of one error signal, accumulated sample by sample in bounded memory (the
+/// last second of samples for the RMS).
+#[derive(Clone, Debug)]
+struct AxisAcc {
+    band: f64,
+    sign: f64,
+    initial: Option<f64>,
+    overshoot: f64,
+    overshoot_time: Option<f64>,
+    ever_out: bool,
+    last_out: bool,
+    settle: Option<f64>,
+    max_abs: f64,
+    tail: VecDeque<(f64, f64)>,
+}
+
+impl AxisAcc {
+    /// `signed_ref`: the sign of the initial error that an overshoot is measured against (0:
+    /// no overshoot); `band`: the settling band.
+    fn new(signed_ref: f64, band: f64) -> Self {
+        Self {
+            band,
+            sign: if signed_ref != 0.0 {
+                signed_ref.signum()
+            } else {
+                0.0
+            },
+            initial: None,
+            overshoot: 0.0,
+            overshoot_time: None,
+            ever_out: false,
+            last_out: false,
+            settle: None,
+            max_abs: 0.0,
+            tail: VecDeque::new(),
         }
     }
-    let last_out = e.iter().rposition(|v| v.abs() > band);
-    let settling_time = match last_out {
-        None => Some(0.0),
-        Some(i) if i + 1 < t.len() => Some(t[i + 1]),
-        Some(_) => None,
-    };
-    let tail: Vec<f64> = t
-        .iter()
-        .zip(e)
-        .filter(|(ti, _)| **ti >= end - 1.0)
-        .map(|(_, v)| *v)
-        .collect();
-    let rms = if tail.is_empty() {
-        0.0
-    } else {
-        (tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt()
-    };
-    AxisSummary {
-        initial,
-        overshoot,
-        overshoot_time,
-        settling_time,
-        rms_last_second: rms,
-        max_abs: e.iter().fold(0.0, |m, v| m.max(v.abs())),
+
+    fn push(&mut self, t: f64, e: f64) {
+        self.initial.get_or_insert(e);
+        if self.sign != 0.0 {
+            let opp = -e * self.sign;
+            if opp > self.overshoot {
+                self.overshoot = opp;
+                self.overshoot_time = Some(t);
+            }
+        }
+        if e.abs() > self.band {
+            self.ever_out = true;
+            self.last_out = true;
+            self.settle = None;
+        } else if self.last_out {
+            self.last_out = false;
+            self.settle = Some(t);
+        }
+        self.max_abs = self.max_abs.max(e.abs());
+        self.tail.push_back((t, e));
+        while self.tail.front().is_some_and(|(t0, _)| *t0 < t - 1.0) {
+            self.tail.pop_front();
+        }
+    }
+
+    fn finish(&self) -> AxisSummary {
+        let settling_time = if !self.ever_out {
+            Some(0.0)
+        } else if self.last_out {
+            None
+        } else {
+            self.settle
+        };
+        let rms = if self.tail.is_empty() {
+            0.0
+        } else {
+            (self.tail.iter().map(|(_, v)| v * v).sum::<f64>() / self.tail.len() as f64).sqrt()
+        };
+        AxisSummary {
+            initial: self.initial.unwrap_or(0.0),
+            overshoot: self.overshoot,
+            overshoot_time: self.overshoot_time,
+            settling_time,
+            rms_last_second: rms,
+            max_abs: self.max_abs,
+        }
+    }
+}
+
+/// The accumulators that need the first row.
+#[derive(Clone, Debug)]
+struct Started {
+    e0: Vec<f64>,
+    n0: f64,
+    x0: Vec<f64>,
+    norm: AxisAcc,
+    norm_abs: AxisAcc,
+    orientation: Option<AxisAcc>,
+    axes: Vec<AxisAcc>,
+}
+
+/// The first safe stop, as it unfolds.
+#[derive(Clone, Debug)]
+struct StopAcc {
+    t: f64,
+    x: Vec<f64>,
+    q: Vec<f64>,
+    moved_m: f64,
+    moved_joint: f64,
+    holding: bool,
+}
+
+/// A run's [`Summary`], accumulated row by row in bounded memory: what [`summarize`] computes
+/// from a whole [`Log`], and what a log streamed to disk keeps instead of its rows.
+#[derive(Clone, Debug)]
+pub struct Summarizer {
+    n: usize,
+    d: usize,
+    started: Option<Started>,
+    last_t: f64,
+    max_abs_tau: Vec<f64>,
+    flags: FlagCounts,
+    stop: Option<StopAcc>,
+    moved_from_start: f64,
+}
+
+fn distance(a: &[f64], b: &[f64], n: usize) -> f64 {
+    a.iter()
+        .zip(b)
+        .take(n)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+impl Summarizer {
+    /// For an arm of `n` joints and a task of `d` dimensions.
+    pub fn new(n: usize, d: usize) -> Self {
+        Self {
+            n,
+            d,
+            started: None,
+            last_t: 0.0,
+            max_abs_tau: vec![0.0; n],
+            flags: FlagCounts::default(),
+            stop: None,
+            moved_from_start: 0.0,
+        }
+    }
+
+    /// Takes one row.
+    pub fn push(&mut self, r: &Row) {
+        let p = self.d.min(3);
+        let st = self.started.get_or_insert_with(|| {
+            let e0 = r.e.clone();
+            let n0 = e0.iter().take(p).map(|v| v * v).sum::<f64>().sqrt();
+            let b = band(n0);
+            let o0 = r.orientation_error();
+            Started {
+                n0,
+                x0: r.x.clone(),
+                norm: AxisAcc::new(if n0 > 0.0 { 1.0 } else { 0.0 }, b),
+                norm_abs: AxisAcc::new(0.0, b),
+                orientation: (r.e.len() == 6)
+                    .then(|| AxisAcc::new(0.0, if o0 > 0.0 { 0.02 * o0 } else { 1e-3 })),
+                axes: e0.iter().map(|e| AxisAcc::new(*e, b)).collect(),
+                e0,
+            }
+        });
+        let en = r.position_error();
+        // Along the initial error direction: the vector analogue of a signed error.
+        let ep = if st.n0 > 0.0 {
+            r.e.iter()
+                .zip(&st.e0)
+                .take(p)
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / st.n0
+        } else {
+            en
+        };
+        st.norm.push(r.t, ep);
+        st.norm_abs.push(r.t, en);
+        if let Some(o) = &mut st.orientation {
+            o.push(r.t, r.orientation_error());
+        }
+        for (acc, e) in st.axes.iter_mut().zip(&r.e) {
+            acc.push(r.t, *e);
+        }
+        self.moved_from_start = self.moved_from_start.max(distance(&r.x, &st.x0, p));
+        self.last_t = r.t;
+        for (m, tau) in self.max_abs_tau.iter_mut().zip(r.tau.iter()) {
+            *m = m.max(tau.abs());
+        }
+        let has = |f: Flags| Flags(r.flags).contains(f);
+        let flags = &mut self.flags;
+        flags.singular += u64::from(has(Flags::SINGULAR));
+        flags.saturated += u64::from(has(Flags::SATURATED));
+        flags.fallback += u64::from(has(Flags::FALLBACK));
+        flags.rate_limited += u64::from(has(Flags::RATE_LIMITED));
+        flags.rejected += u64::from(has(Flags::REJECTED));
+        flags.held += u64::from(has(Flags::HELD));
+        flags.safe_stop += u64::from(has(Flags::SAFE_STOP));
+        flags.paused += u64::from(has(Flags::PAUSED));
+        let stopped = has(Flags::SAFE_STOP);
+        match &mut self.stop {
+            None if stopped => {
+                self.stop = Some(StopAcc {
+                    t: r.t,
+                    x: r.x.clone(),
+                    q: r.q.clone(),
+                    moved_m: 0.0,
+                    moved_joint: 0.0,
+                    holding: true,
+                })
+            }
+            Some(s) if s.holding && stopped => {
+                s.moved_m = s.moved_m.max(distance(&r.x, &s.x, p));
+                s.moved_joint =
+                    r.q.iter()
+                        .zip(&s.q)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(s.moved_joint, f64::max);
+            }
+            Some(s) if s.holding => s.holding = false,
+            _ => {}
+        }
+    }
+
+    /// The summary of the rows taken, for a run that ended with `status`.
+    pub fn finish(&self, name: &str, status: Status, safety: Option<SafetyReport>) -> Summary {
+        let empty = || AxisAcc::new(0.0, 1e-3);
+        let (mut norm, ns, orientation, axes) = match &self.started {
+            Some(st) => (
+                st.norm.finish(),
+                st.norm_abs.finish(),
+                st.orientation.as_ref().map(AxisAcc::finish),
+                st.axes.iter().map(AxisAcc::finish).collect::<Vec<_>>(),
+            ),
+            None => (
+                empty().finish(),
+                empty().finish(),
+                (self.d == 6).then(|| empty().finish()),
+                vec![empty().finish(); self.d],
+            ),
+        };
+        norm.initial = self.started.as_ref().map_or(0.0, |s| s.n0);
+        norm.settling_time = ns.settling_time;
+        norm.rms_last_second = ns.rms_last_second;
+        norm.max_abs = ns.max_abs;
+        let safe_stop = self.stop.as_ref().map(|s| SafeStopSummary {
+            t: s.t,
+            cause: safety.and_then(|s| s.stopped_by),
+            moved_m: s.moved_m,
+            moved_joint: s.moved_joint,
+            moved_from_start_m: self.moved_from_start,
+        });
+        let (status, ok) = match (status, &safe_stop) {
+            (Status::Diverged(d), _) => (d.to_string(), false),
+            (Status::Ok, Some(s)) if s.cause.is_some() => (
+                format!(
+                    "safe stop at t = {:.3} s: {}",
+                    s.t,
+                    s.cause.unwrap_or_default()
+                ),
+                false,
+            ),
+            (Status::Ok, _) => ("ok".to_string(), true),
+        };
+        Summary {
+            name: name.into(),
+            status,
+            ok,
+            duration: self.last_t,
+            axes: axis_names(self.d)
+                .iter()
+                .map(|n| n.to_string())
+                .zip(axes)
+                .collect(),
+            norm,
+            orientation,
+            max_abs_tau: self.max_abs_tau.clone(),
+            flagged_ticks: self.flags,
+            safe_stop,
+            safety,
+            interrupted: None,
+        }
+    }
+
+    /// Joints.
+    pub fn joints(&self) -> usize {
+        self.n
     }
 }
 
 /// Computes the summary of a run.
 pub fn summarize(name: &str, run: &Log) -> Summary {
-    let t: Vec<f64> = run.rows.iter().map(|r| r.t).collect();
-    let p = run.d.min(3);
-    let e0: Vec<f64> = run
-        .rows
-        .first()
-        .map(|r| r.e.clone())
-        .unwrap_or(vec![0.0; run.d]);
-    let n0 = e0.iter().take(p).map(|v| v * v).sum::<f64>().sqrt();
-    let b = band(n0);
-    let en: Vec<f64> = run.rows.iter().map(Row::position_error).collect();
-    // Along the initial error direction: the vector analogue of a signed error.
-    let ep: Vec<f64> = if n0 > 0.0 {
-        run.rows
-            .iter()
-            .map(|r| r.e.iter().zip(&e0).take(p).map(|(a, b)| a * b).sum::<f64>() / n0)
-            .collect()
-    } else {
-        en.clone()
-    };
-    let mut norm = axis_summary(&t, &ep, if n0 > 0.0 { 1.0 } else { 0.0 }, b);
-    let ns = axis_summary(&t, &en, 0.0, b);
-    norm.initial = n0;
-    norm.settling_time = ns.settling_time;
-    norm.rms_last_second = ns.rms_last_second;
-    norm.max_abs = ns.max_abs;
-    let orientation = (run.d == 6).then(|| {
-        let eo: Vec<f64> = run.rows.iter().map(Row::orientation_error).collect();
-        let o0 = eo.first().copied().unwrap_or(0.0);
-        axis_summary(&t, &eo, 0.0, if o0 > 0.0 { 0.02 * o0 } else { 1e-3 })
-    });
-    let axes = axis_names(run.d)
-        .iter()
-        .enumerate()
-        .map(|(i, n)| {
-            let e: Vec<f64> = run.rows.iter().map(|r| r.e[i]).collect();
-            (n.to_string(), axis_summary(&t, &e, e0[i], b))
-        })
-        .collect();
-    let mut max_abs_tau = vec![0.0f64; run.n];
-    let mut flags = FlagCounts::default();
-    for r in &run.rows {
-        for (m, tau) in max_abs_tau.iter_mut().zip(r.tau.iter()) {
-            *m = m.max(tau.abs());
+    let mut s = Summarizer::new(run.n, run.d);
+    run.rows.iter().for_each(|r| s.push(r));
+    s.finish(name, run.status, run.safety)
+}
+
+/// The per-tick CSV, written row by row: t, q1…, qd1…, qdd1…, x1…, xd1…, xdd1…, xref1…, e1…,
+/// e_norm, tau1…, flags. Floats are written as the shortest decimal that parses back to the
+/// same bits.
+pub struct CsvLog {
+    w: csv::Writer<std::fs::File>,
+    buf: ryu::Buffer,
+    rec: Vec<String>,
+}
+
+impl CsvLog {
+    /// Creates `path` and writes the header for `n` joints and `d` task dimensions.
+    pub fn create(path: &Path, n: usize, d: usize) -> std::io::Result<Self> {
+        let mut w = csv::WriterBuilder::new()
+            .buffer_capacity(1 << 16)
+            .from_writer(std::fs::File::create(path)?);
+        let mut head = vec!["t".to_string()];
+        for (name, len) in [
+            ("q", n),
+            ("qd", n),
+            ("qdd", n),
+            ("x", d),
+            ("xd", d),
+            ("xdd", d),
+            ("xref", d),
+            ("e", d),
+        ] {
+            head.extend((1..=len).map(|i| format!("{name}{i}")));
         }
-        let has = |f: Flags| u64::from(Flags(r.flags).contains(f));
-        flags.singular += has(Flags::SINGULAR);
-        flags.saturated += has(Flags::SATURATED);
-        flags.fallback += has(Flags::FALLBACK);
-        flags.rate_limited += has(Flags::RATE_LIMITED);
-        flags.rejected += has(Flags::REJECTED);
-        flags.held += has(Flags::HELD);
-        flags.safe_stop += has(Flags::SAFE_STOP);
-        flags.paused += has(Flags::PAUSED);
+        head.push("e_norm".into());
+        head.extend((1..=n).map(|i| format!("tau{i}")));
+        head.push("flags".into());
+        w.write_record(&head)?;
+        Ok(Self {
+            w,
+            buf: ryu::Buffer::new(),
+            rec: Vec::with_capacity(head.len()),
+        })
     }
-    let safe_stop = safe_stop_summary(run);
-    let (status, ok) = match (run.status, &safe_stop) {
-        (Status::Diverged(d), _) => (d.to_string(), false),
-        (Status::Ok, Some(s)) if s.cause.is_some() => (
-            format!(
-                "safe stop at t = {:.3} s: {}",
-                s.t,
-                s.cause.unwrap_or_default()
-            ),
-            false,
-        ),
-        (Status::Ok, _) => ("ok".to_string(), true),
-    };
-    Summary {
-        name: name.into(),
-        status,
-        ok,
-        duration: t.last().copied().unwrap_or(0.0),
-        axes,
-        norm,
-        orientation,
-        max_abs_tau,
-        flagged_ticks: flags,
-        safe_stop,
-        safety: run.safety,
-    }
-}
 
-fn safe_stop_summary(run: &Log) -> Option<SafeStopSummary> {
-    let first = run
-        .rows
-        .iter()
-        .position(|r| Flags(r.flags).contains(Flags::SAFE_STOP))?;
-    let p = run.d.min(3);
-    let dist = |a: &[f64], b: &[f64], n: usize| {
-        a.iter()
-            .zip(b)
-            .take(n)
-            .map(|(x, y)| (x - y) * (x - y))
-            .sum::<f64>()
-            .sqrt()
-    };
-    let at = &run.rows[first];
-    let start = &run.rows[0];
-    let held = run.rows[first..]
-        .iter()
-        .take_while(|r| Flags(r.flags).contains(Flags::SAFE_STOP))
-        .count();
-    let after = &run.rows[first..first + held];
-    Some(SafeStopSummary {
-        t: at.t,
-        cause: run.safety.and_then(|s| s.stopped_by),
-        moved_m: after
-            .iter()
-            .map(|r| dist(&r.x, &at.x, p))
-            .fold(0.0, f64::max),
-        moved_joint: after
-            .iter()
-            .flat_map(|r| r.q.iter().zip(&at.q).map(|(a, b)| (a - b).abs()))
-            .fold(0.0, f64::max),
-        moved_from_start_m: run
-            .rows
-            .iter()
-            .map(|r| dist(&r.x, &start.x, p))
-            .fold(0.0, f64::max),
-    })
-}
-
-/// Writes the per-tick CSV: t, q1…, qd1…, qdd1…, x1…, xd1…, xdd1…, xref1…, e1…, e_norm, tau1…,
-/// flags. Floats are written as the shortest decimal that parses back to the same bits.
-pub fn write_csv(path: &Path, run: &Log) -> std::io::Result<()> {
-    let mut w = csv::Writer::from_path(path)?;
-    let mut head = vec!["t".to_string()];
-    for (name, len) in [
-        ("q", run.n),
-        ("qd", run.n),
-        ("qdd", run.n),
-        ("x", run.d),
-        ("xd", run.d),
-        ("xdd", run.d),
-        ("xref", run.d),
-        ("e", run.d),
-    ] {
-        head.extend((1..=len).map(|i| format!("{name}{i}")));
-    }
-    head.push("e_norm".into());
-    head.extend((1..=run.n).map(|i| format!("tau{i}")));
-    head.push("flags".into());
-    w.write_record(&head)?;
-    let mut buf = ryu::Buffer::new();
-    let mut rec: Vec<String> = Vec::with_capacity(head.len());
-    for r in &run.rows {
-        rec.clear();
+    /// Appends one row.
+    pub fn write(&mut self, r: &Row) -> std::io::Result<()> {
+        self.rec.clear();
+        let (buf, rec) = (&mut self.buf, &mut self.rec);
         let mut put = |x: f64| {
             rec.push(if x.is_finite() {
                 buf.format_finite(x).to_string()
@@ -461,9 +616,143 @@ pub fn write_csv(path: &Path, run: &Log) -> std::io::Result<()> {
         put(r.position_error());
         r.tau.iter().for_each(|x| put(*x));
         rec.push(r.flags.to_string());
-        w.write_record(&rec)?;
+        self.w.write_record(&*rec)?;
+        Ok(())
+    }
+
+    /// Pushes what was written to the file (a run killed after this leaves these rows).
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        // csv's flush writes its buffer and flushes the file under it.
+        self.w.flush()
+    }
+}
+
+/// Writes the per-tick CSV of a whole log (see [`CsvLog`]).
+pub fn write_csv(path: &Path, run: &Log) -> std::io::Result<()> {
+    let mut w = CsvLog::create(path, run.n, run.d)?;
+    for r in &run.rows {
+        w.write(r)?;
     }
     w.flush()
+}
+
+/// The points of the error plot, decimated as they come so that a run of any length keeps at
+/// most [`PlotPoints::MAX`] of them: when full, every other point goes and the stride doubles.
+#[derive(Clone, Debug, Default)]
+pub struct PlotPoints {
+    points: Vec<(f64, [f64; 3], f64)>,
+    stride: u64,
+    seen: u64,
+}
+
+impl PlotPoints {
+    /// The most points kept.
+    pub const MAX: usize = 4096;
+
+    /// Takes a row.
+    pub fn push(&mut self, r: &Row) {
+        let stride = self.stride.max(1);
+        if self.seen % stride == 0 {
+            if self.points.len() == Self::MAX {
+                let mut i = 0;
+                self.points.retain(|_| {
+                    i += 1;
+                    i % 2 == 1
+                });
+                self.stride = stride * 2;
+            }
+            if self.seen % self.stride.max(1) == 0 {
+                let mut e = [0.0; 3];
+                for (a, b) in e.iter_mut().zip(&r.e) {
+                    *a = *b;
+                }
+                self.points.push((r.t, e, r.position_error()));
+            }
+        }
+        self.seen += 1;
+    }
+}
+
+/// A run's log written as the run goes: the CSV rows to disk (every `every`-th row), and the
+/// summary and the plot's points in bounded memory; [`LogSink::finish`] writes
+/// `summary.json` and `error.svg`. A run of any length needs constant memory.
+pub struct LogSink {
+    dir: std::path::PathBuf,
+    name: String,
+    csv: CsvLog,
+    summary: Summarizer,
+    plot: PlotPoints,
+    d: usize,
+    every: u64,
+    seen: u64,
+    interrupted: Option<String>,
+}
+
+impl LogSink {
+    /// Marks the run as stopped early, `why`; the summary says so.
+    pub fn interrupted(&mut self, why: String) {
+        self.interrupted = Some(why);
+    }
+
+    /// Creates `dir` and `dir/log.csv`.
+    pub fn create(dir: &Path, name: &str, n: usize, d: usize, every: u64) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            name: name.to_string(),
+            csv: CsvLog::create(&dir.join("log.csv"), n, d)?,
+            summary: Summarizer::new(n, d),
+            plot: PlotPoints::default(),
+            d,
+            every: every.max(1),
+            seen: 0,
+            interrupted: None,
+        })
+    }
+
+    /// Takes one row: into the summary and the plot, and onto disk if it is an `every`-th.
+    pub fn push(&mut self, r: &Row) -> std::io::Result<()> {
+        self.summary.push(r);
+        self.plot.push(r);
+        if self.seen % self.every == 0 {
+            self.csv.write(r)?;
+        }
+        self.seen += 1;
+        Ok(())
+    }
+
+    /// Pushes the rows written so far to the file.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.csv.flush()
+    }
+
+    /// Rows taken.
+    pub fn rows(&self) -> u64 {
+        self.seen
+    }
+
+    /// Flushes the CSV and writes `summary.json` and `error.svg`.
+    pub fn finish(
+        mut self,
+        status: Status,
+        safety: Option<SafetyReport>,
+    ) -> std::io::Result<Summary> {
+        self.csv.flush()?;
+        let mut s = self.summary.finish(&self.name, status, safety);
+        if let Some(why) = self.interrupted.take() {
+            s.status = format!("interrupted {why}; {}", s.status);
+            s.ok = false;
+            s.interrupted = Some(why);
+        }
+        write_summary(&self.dir.join("summary.json"), &s)?;
+        write_plot(
+            &self.dir.join("error.svg"),
+            &format!("{}: task-space error", self.name),
+            self.d,
+            &self.plot.points,
+        )?;
+        Ok(s)
+    }
 }
 
 /// Writes `summary.json`.
@@ -492,18 +781,23 @@ where
 }
 
 /// Draws the position error against time (each position axis and |e|) as SVG, like the
-/// paper's Figs 4–8.
-pub fn write_plot(path: &Path, title: &str, run: &Log) -> std::io::Result<()> {
+/// paper's Figs 4–8, from (t, e, |e|) points.
+pub fn write_plot(
+    path: &Path,
+    title: &str,
+    d: usize,
+    points: &[(f64, [f64; 3], f64)],
+) -> std::io::Result<()> {
     use plotters::prelude::*;
-    let p = run.d.min(3);
-    let t_end = run.rows.last().map(|r| r.t).unwrap_or(1.0).max(1e-3);
+    let p = d.min(3);
+    let t_end = points.last().map(|r| r.0).unwrap_or(1.0).max(1e-3);
     let (mut lo, mut hi) = (0.0f64, 0.0f64);
-    for r in &run.rows {
-        for v in r.e.iter().take(p) {
+    for (_, e, n) in points {
+        for v in e.iter().take(p) {
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
-        hi = hi.max(r.position_error());
+        hi = hi.max(*n);
     }
     let pad = 0.05 * (hi - lo).max(1e-6);
     let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
@@ -521,21 +815,15 @@ pub fn write_plot(path: &Path, title: &str, run: &Log) -> std::io::Result<()> {
             .y_desc("position error [m]")
             .draw()?;
         let colors = [BLUE, RED, GREEN];
-        for (i, name) in axis_names(run.d).iter().take(p).enumerate() {
+        for (i, name) in axis_names(d).iter().take(p).enumerate() {
             let color = colors[i];
             chart
-                .draw_series(LineSeries::new(
-                    run.rows.iter().map(|r| (r.t, r.e[i])),
-                    color,
-                ))?
+                .draw_series(LineSeries::new(points.iter().map(|r| (r.0, r.1[i])), color))?
                 .label(format!("e_{name}"))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
         }
         chart
-            .draw_series(LineSeries::new(
-                run.rows.iter().map(|r| (r.t, r.position_error())),
-                BLACK,
-            ))?
+            .draw_series(LineSeries::new(points.iter().map(|r| (r.0, r.2)), BLACK))?
             .label("|e|")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         draw_legend(&mut chart)?;
@@ -547,16 +835,11 @@ pub fn write_plot(path: &Path, title: &str, run: &Log) -> std::io::Result<()> {
 
 /// Writes the CSV, the summary and the plot of a run into `dir`.
 pub fn write_all(dir: &Path, name: &str, run: &Log) -> std::io::Result<Summary> {
-    std::fs::create_dir_all(dir)?;
-    let s = summarize(name, run);
-    write_csv(&dir.join("log.csv"), run)?;
-    write_summary(&dir.join("summary.json"), &s)?;
-    write_plot(
-        &dir.join("error.svg"),
-        &format!("{name}: task-space error"),
-        run,
-    )?;
-    Ok(s)
+    let mut sink = LogSink::create(dir, name, run.n, run.d, 1)?;
+    for r in &run.rows {
+        sink.push(r)?;
+    }
+    sink.finish(run.status, run.safety)
 }
 
 /// Draws latency histograms (log-spaced buckets, µs on a log axis) as SVG: one series per

@@ -148,3 +148,45 @@ pub fn cpu_time_ns() -> (u64, u64) {
 pub fn cpus() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
+
+/// A flag that SIGINT or SIGTERM sets, registered once per process (signal-hook's
+/// async-signal-safe handler); loops poll it at a tick boundary, stop there, and write their
+/// logs and reports.
+pub fn stop_flag() -> &'static std::sync::atomic::AtomicBool {
+    use std::sync::{atomic::AtomicBool, Arc, OnceLock};
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            // Registration fails only for forbidden signals, which these are not.
+            let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
+        }
+        flag
+    })
+}
+
+/// True once SIGINT or SIGTERM arrived (after [`stop_flag`] registered the handlers).
+#[inline]
+pub fn stop_requested() -> bool {
+    stop_flag().load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Sends SIGTERM to process `pid` (a child of ours).
+pub fn terminate(pid: u32) {
+    if let Ok(pid) = libc::pid_t::try_from(pid) {
+        // SAFETY: kill takes a pid and a signal number and touches no memory of ours.
+        unsafe { libc::kill(pid, libc::SIGTERM) };
+    }
+}
+
+/// The largest resident set of any child this process has waited for, KiB
+/// (`getrusage(RUSAGE_CHILDREN).ru_maxrss`).
+pub fn children_peak_rss_kib() -> u64 {
+    // SAFETY: rusage is plain data, valid when zeroed, and getrusage fills it.
+    let ru = unsafe {
+        let mut ru: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru);
+        ru
+    };
+    u64::try_from(ru.ru_maxrss).unwrap_or(0)
+}

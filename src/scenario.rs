@@ -67,6 +67,10 @@ pub struct Scenario {
     /// Minimum distance of the reference from the workspace edge, m.
     #[serde(default = "default_margin")]
     pub workspace_margin: f64,
+    /// Write every n-th tick to `log.csv` (1..=1 000 000); the summary and the plot still see
+    /// every tick. A 24 h run at 1 kHz logs 26 GB at 1, 26 MB at 1 000.
+    #[serde(default = "default_log_every")]
+    pub log_every: u64,
     /// Sensor noise.
     #[serde(default)]
     pub noise: NoiseSpec,
@@ -188,6 +192,9 @@ pub const MAX_SUBSTEPS: u32 = 1_000;
 
 fn default_name() -> String {
     "scenario".into()
+}
+fn default_log_every() -> u64 {
+    1
 }
 fn default_margin() -> f64 {
     0.1
@@ -976,6 +983,9 @@ impl Scenario {
             finite("start.q", q)?;
         }
         nonneg("workspace_margin", self.workspace_margin)?;
+        if !(1..=1_000_000).contains(&self.log_every) {
+            return Err(err("log_every", "must be in 1..=1000000"));
+        }
         let nz = &self.noise;
         for (f, v) in [
             ("noise.q", nz.q),

@@ -1,13 +1,13 @@
 //! The offline closed-loop simulation of a scenario: plant (f64) and controller (f32 or f64)
 //! stepped in one process, for any arm.
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::report::Log;
+use crate::report::{Log, Row, SafetyReport};
 use crate::scenario::{FaultSpec, Precision, Scenario, ScenarioError};
 use armloop_controller::safety::{Mode, Safety, SafetyState};
 use armloop_controller::{
     Command, Controller, ControllerState, Flags, Reference, Resume, ResumeState, Trajectory,
 };
-use armloop_plant::{run, Plant, TickOutput};
+use armloop_plant::{run_each, Plant, Status, TickOutput};
 use armloop_shared::{Measurement, Real, SVector, SerialArm};
 
 /// The controller of a scenario, in its configured precision, with its reference clock and
@@ -177,59 +177,81 @@ pub fn plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
 fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
-) -> Result<Log, ScenarioError> {
+    each: &mut dyn FnMut(&Row),
+) -> Result<(Status, SafetyReport), ScenarioError> {
     let mut p = plant(sc, arms);
     let mut c = scenario_controller::<T, A, N, D>(sc, arms)?;
     let mut guard = guard(sc, arms)?;
     let faults = &sc.faults;
     let huge = guard.limits().torque * 10.0;
     let mut reference = SVector::<f64, D>::zeros();
-    let result = run(&mut p, sc.ticks(), |m| {
-        // An outage: no state reaches the controller, no command the plant.
-        if FaultSpec::active(&faults.outage, m.t) {
-            let (tau, flags) = guard.apply(m, None);
-            return TickOutput {
-                tau,
-                flags: flags.bits(),
-                reference,
-            };
-        }
-        let (_, mut out) = c.step(m, guard.safe_stop());
-        reference = out.reference;
-        if FaultSpec::active(&faults.nan_commands, m.t) {
-            out.tau = SVector::repeat(f64::NAN);
-        } else if FaultSpec::active(&faults.huge_commands, m.t) {
-            out.tau = huge;
-        }
-        let (tau, flags) = guard.apply(m, Some(&out.tau));
-        out.tau = tau;
-        out.flags |= flags.bits();
-        out
-    });
-    let mut log = Log::of(&result);
-    log.safety = Some(crate::report::SafetyReport::of(guard.state()));
-    Ok(log)
+    let status = run_each(
+        &mut p,
+        sc.ticks(),
+        |m| {
+            // An outage: no state reaches the controller, no command the plant.
+            if FaultSpec::active(&faults.outage, m.t) {
+                let (tau, flags) = guard.apply(m, None);
+                return TickOutput {
+                    tau,
+                    flags: flags.bits(),
+                    reference,
+                };
+            }
+            let (_, mut out) = c.step(m, guard.safe_stop());
+            reference = out.reference;
+            if FaultSpec::active(&faults.nan_commands, m.t) {
+                out.tau = SVector::repeat(f64::NAN);
+            } else if FaultSpec::active(&faults.huge_commands, m.t) {
+                out.tau = huge;
+            }
+            let (tau, flags) = guard.apply(m, Some(&out.tau));
+            out.tau = tau;
+            out.flags |= flags.bits();
+            out
+        },
+        |r| each(&Row::of(r)),
+    );
+    Ok((status, SafetyReport::of(guard.state())))
 }
 
-struct Simulate;
+struct Simulate<'a>(&'a mut dyn FnMut(&Row));
 
-impl Visit for Simulate {
-    type Out = Result<Log, ScenarioError>;
+impl Visit for Simulate<'_> {
+    type Out = Result<(Status, SafetyReport), ScenarioError>;
     fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
         self,
         sc: &Scenario,
         arms: Arms<A, N, D>,
     ) -> Self::Out {
         match sc.controller.precision {
-            Precision::F64 => run_typed::<f64, A, N, D>(sc, &arms),
-            Precision::F32 => run_typed::<f32, A, N, D>(sc, &arms),
+            Precision::F64 => run_typed::<f64, A, N, D>(sc, &arms, self.0),
+            Precision::F32 => run_typed::<f32, A, N, D>(sc, &arms, self.0),
         }
     }
 }
 
-/// Runs the scenario offline.
+/// Runs the scenario offline, handing each tick's row to `each` as it is made (constant
+/// memory for any duration); returns how it ended and the safety layer's counters.
+pub fn simulate_each(
+    sc: &Scenario,
+    each: &mut dyn FnMut(&Row),
+) -> Result<(Status, SafetyReport), ScenarioError> {
+    arms::dispatch(sc, Simulate(each))?
+}
+
+/// Runs the scenario offline and keeps every row.
 pub fn simulate(sc: &Scenario) -> Result<Log, ScenarioError> {
-    arms::dispatch(sc, Simulate)?
+    let mut rows = Vec::new();
+    let (status, safety) = simulate_each(sc, &mut |r| rows.push(r.clone()))?;
+    let (n, d) = sc.dims();
+    Ok(Log {
+        n,
+        d,
+        rows,
+        status,
+        safety: Some(safety),
+    })
 }
 
 /// The joint angles at rest where the scenario starts.

@@ -237,3 +237,50 @@ fn an_f32_run_tracks_as_well_after_24_hours_as_in_its_first_minute() {
         .count();
     assert_eq!(steady, 1000);
 }
+
+#[test]
+fn an_hour_runs_in_the_memory_of_a_minute() {
+    // Issue 8: every log row was kept until the end (about 245 B a tick, 0.9 GB an hour) and
+    // `duration = 1e6` aborted on a 152 GB allocation. The log now streams to disk and the
+    // summary is accumulated: an hour of ticks (time-compressed: as fast as it computes, one
+    // RK4 step a tick, one row in 1 000 written) peaks at the resident size of a minute.
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml"),
+    )
+    .unwrap()
+    .replace("substeps = 10", "substeps = 1");
+    let run = |seconds: f64| {
+        let text = base.replace(
+            "duration = 5.0",
+            &format!("duration = {seconds}\nlog_every = 1000"),
+        );
+        let sc = dir.path().join(format!("{seconds}.toml"));
+        std::fs::write(&sc, text).unwrap();
+        let out = dir.path().join(format!("out-{seconds}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_armloop"))
+            .args(["sim", sc.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["status"], "ok");
+        assert!((s["duration"].as_f64().unwrap() - (seconds - 1e-3)).abs() < 1e-6);
+        let rows = std::fs::read_to_string(out.join("log.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            - 1;
+        assert_eq!(rows as f64, (seconds * 1000.0 / 1000.0).ceil());
+        armloop::rt::children_peak_rss_kib()
+    };
+    let minute = run(60.0);
+    let hour = run(3600.0); // the peak over both children
+    println!("peak resident size: 60 s run {minute} KiB, 3600 s run at most {hour} KiB");
+    assert!(
+        hour <= minute + minute / 2,
+        "{hour} KiB after an hour vs {minute} KiB"
+    );
+}

@@ -92,6 +92,16 @@ fn both_succeed(plant: Child, controller: Child, limit: Duration) -> (Output, Ou
     (p, c)
 }
 
+/// Sends SIG`name` to `pid` with kill(1).
+fn signal(pid: u32, name: &str) {
+    let ok = Command::new("kill")
+        .args([format!("-{name}"), pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{name} {pid}");
+}
+
 fn kill9(child: &mut Child) {
     // SIGKILL, then reap: no zombie keeps the PID alive.
     child.kill().unwrap();
@@ -587,4 +597,88 @@ fn a_controller_without_the_runs_token_is_never_obeyed() {
     let c = json(&out.join("controller.json"));
     assert_eq!(c["steps"], 0, "{c}");
     assert!(c["refused"]["foreign"].as_u64().unwrap() > 0, "{c}");
+}
+
+#[test]
+fn sigint_mid_run_stops_both_at_a_tick_and_writes_every_report() {
+    // Issue 8: Ctrl-C lost the whole log and the report. Now the launcher passes SIGINT on as
+    // SIGTERM, both processes stop at a tick boundary and flush, and run.json says so.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 20.0, "");
+    let out = dir.path().join("out");
+    let mut run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    // Wait until the loop is logging, then interrupt the launcher only.
+    let start = Instant::now();
+    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 100_000 {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run never logged"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    signal(run.id(), "INT");
+    let stopped = Instant::now();
+    let status = run.wait().unwrap();
+    assert!(stopped.elapsed() < Duration::from_secs(10));
+    assert_eq!(status.code(), Some(130));
+    let r = json(&out.join("run.json"));
+    assert_eq!(r["interrupted"], true, "{r}");
+    assert_eq!(r["children"][0], "exit 0", "{r}");
+    assert_eq!(r["children"][1], "exit 0", "{r}");
+    assert_eq!(r["controller"]["exit"], "interrupted by a signal");
+    let t = &r["plant"];
+    let ticks = t["counts"]["ticks"].as_u64().unwrap();
+    assert!(ticks > 100 && ticks < 20_000, "{ticks}");
+    assert!(t["status"]
+        .as_str()
+        .unwrap()
+        .starts_with("interrupted by a signal"));
+    // Every tick that ran is in both logs, and the summary covers them.
+    assert_eq!(csv_rows(&out.join("log.csv")).len() as u64, ticks);
+    assert_eq!(csv_rows(&out.join("ticks.csv")).len() as u64, ticks);
+    let s = json(&out.join("summary.json"));
+    assert!(s["interrupted"].is_string(), "{s}");
+    assert_eq!(s["ok"], false);
+}
+
+#[test]
+fn a_killed_controller_still_gets_a_run_json_that_says_so() {
+    // Issue 8: after kill -9 of the controller the launcher wrote no run.json.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 3.0, "");
+    let out = dir.path().join("out");
+    let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let start = Instant::now();
+    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 50_000 {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run never logged"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pids = std::process::Command::new("pgrep")
+        .args(["-f", &format!("armloop controller {}", sc.display())])
+        .output()
+        .unwrap();
+    let pid: u32 = String::from_utf8_lossy(&pids.stdout)
+        .lines()
+        .next()
+        .expect("the controller's pid")
+        .trim()
+        .parse()
+        .unwrap();
+    signal(pid, "KILL");
+    let o = wait_with_timeout(run, Duration::from_secs(30));
+    assert!(!o.status.success());
+    let r = json(&out.join("run.json"));
+    assert_eq!(r["children"][1], "killed by signal 9", "{r}");
+    assert!(
+        r["what_happened"].as_str().unwrap().contains("controller"),
+        "{r}"
+    );
+    // The plant went on to the end in its safe stop and wrote its report.
+    assert_eq!(r["plant"]["counts"]["ticks"], 3000, "{r}");
+    assert!(r["plant"]["counts"]["safe_stops"].as_u64().unwrap() >= 1);
 }

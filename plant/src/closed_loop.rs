@@ -42,41 +42,48 @@ pub struct RunResult<T: Real, const N: usize, const D: usize> {
     pub status: Status,
 }
 
-/// Runs `ticks` samples: measure, ask `controller`, apply and integrate. Stops with
+/// Runs `ticks` samples: measure, ask `controller`, apply and integrate, handing each record
+/// to `record` as it is made (so that a run of any length needs constant memory). Stops with
 /// [`Status::Diverged`] instead of producing non-finite records.
-pub fn run<T, A, F, const N: usize, const D: usize>(
+pub fn run_each<T, A, F, R, const N: usize, const D: usize>(
     plant: &mut Plant<T, A, N, D>,
     ticks: u64,
     mut controller: F,
+    mut record: R,
+) -> Status
+where
+    T: Real,
+    A: SerialArm<T, N, D>,
+    F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
+    R: FnMut(&TickRecord<T, N, D>),
+{
+    for _ in 0..ticks {
+        let k = plant.tick();
+        let meas = match plant.measure() {
+            Ok(m) => m,
+            Err(d) => return Status::Diverged(d),
+        };
+        let out = controller(&meas);
+        record(&TickRecord { k, meas, out });
+        if let Err(d) = plant.advance(&out.tau) {
+            return Status::Diverged(d);
+        }
+    }
+    Status::Ok
+}
+
+/// [`run_each`], keeping every record.
+pub fn run<T, A, F, const N: usize, const D: usize>(
+    plant: &mut Plant<T, A, N, D>,
+    ticks: u64,
+    controller: F,
 ) -> RunResult<T, N, D>
 where
     T: Real,
     A: SerialArm<T, N, D>,
     F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
 {
-    let mut records = Vec::with_capacity(ticks as usize);
-    for _ in 0..ticks {
-        let k = plant.tick();
-        let meas = match plant.measure() {
-            Ok(m) => m,
-            Err(d) => {
-                return RunResult {
-                    records,
-                    status: Status::Diverged(d),
-                }
-            }
-        };
-        let out = controller(&meas);
-        records.push(TickRecord { k, meas, out });
-        if let Err(d) = plant.advance(&out.tau) {
-            return RunResult {
-                records,
-                status: Status::Diverged(d),
-            };
-        }
-    }
-    RunResult {
-        records,
-        status: Status::Ok,
-    }
+    let mut records = Vec::with_capacity(ticks.min(1 << 20) as usize);
+    let status = run_each(plant, ticks, controller, |r| records.push(*r));
+    RunResult { records, status }
 }

@@ -14,7 +14,7 @@ pub mod plant;
 pub mod sensor;
 
 pub use armloop_shared::{rk4_step, JointState};
-pub use closed_loop::{run, RunResult, Status, TickOutput, TickRecord};
+pub use closed_loop::{run, run_each, RunResult, Status, TickOutput, TickRecord};
 pub use divergence::Divergence;
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Noise, Sensor};

@@ -142,8 +142,14 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut last_seen = now_ns();
     let mut allocs_before = None;
     let mut pool_before = 0;
+    rt::stop_flag();
     alloc_count::use_pool(true);
+    let mut exit = "plant ended the run".to_string();
     loop {
+        if rt::stop_requested() {
+            exit = "interrupted by a signal".into();
+            break;
+        }
         // Wait for the next state.
         if opts.wait == WaitStrategy::Hybrid && last_seq.is_some() {
             // Wake `guard` before the expected sample, widened by how late this thread's own
@@ -261,7 +267,6 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
     let loans = alloc_count::pool_allocations() - pool_before;
     alloc_count::use_pool(false);
-    let exit = "plant ended the run".to_string();
     finish(
         out, exit, opts.wait, steps, skipped, refused, &compute, &pickup, allocs, loans, warnings,
     )

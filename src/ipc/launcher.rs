@@ -58,6 +58,9 @@ pub fn floor(
     let n = (seconds * 1e9 / period_ns as f64) as u64;
     let mut next = now_ns() + period_ns;
     for _ in 0..n {
+        if rt::stop_requested() {
+            break;
+        }
         sleep_until(next);
         let late = now_ns().saturating_sub(next);
         h.record(late);
@@ -91,6 +94,25 @@ pub struct RunReport {
     pub miss_ratio_to_floor: Option<f64>,
     /// Exit codes of plant and controller.
     pub exit_codes: [i32; 2],
+    /// How plant and controller ended ("exit 0", "killed by signal 9").
+    pub children: [String; 2],
+    /// Whether the launcher was interrupted (SIGINT or SIGTERM) and passed it on.
+    pub interrupted: bool,
+}
+
+/// What `run.json` holds when a child wrote no report.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunFailure {
+    /// What happened, in one line.
+    pub what_happened: String,
+    /// How plant and controller ended.
+    pub children: [String; 2],
+    /// The plant's report, if it wrote one.
+    pub plant: Option<PlantReport>,
+    /// The controller's report, if it wrote one.
+    pub controller: Option<ControllerReport>,
+    /// Whether the launcher was interrupted and passed it on.
+    pub interrupted: bool,
 }
 
 fn rt_args(o: &RunOptions, cpu: Option<usize>) -> Vec<String> {
@@ -191,9 +213,41 @@ pub fn run(
         std::thread::spawn(move || floor(period, seconds, threshold, &rt_opts))
     });
 
-    // Reap both (waitpid), so that no zombie keeps a PID that iceoryx2 still sees as alive.
-    let plant_status = plant.wait().map_err(|e| e.to_string())?;
-    let ctl_status = controller.wait().map_err(|e| e.to_string())?;
+    // Reap both (waitpid), so that no zombie keeps a PID that iceoryx2 still sees as alive. On
+    // SIGINT or SIGTERM, pass SIGTERM on to both (they stop at a tick boundary and write their
+    // reports), and SIGKILL what has not exited 10 s later.
+    rt::stop_flag();
+    let (mut plant_status, mut ctl_status) = (None, None);
+    let mut forwarded: Option<std::time::Instant> = None;
+    while plant_status.is_none() || ctl_status.is_none() {
+        if plant_status.is_none() {
+            plant_status = plant.try_wait().map_err(|e| e.to_string())?;
+        }
+        if ctl_status.is_none() {
+            ctl_status = controller.try_wait().map_err(|e| e.to_string())?;
+        }
+        if rt::stop_requested() && forwarded.is_none() {
+            for c in [&plant, &controller] {
+                rt::terminate(c.id());
+            }
+            forwarded = Some(std::time::Instant::now());
+        }
+        if forwarded.is_some_and(|t| t.elapsed() > std::time::Duration::from_secs(10)) {
+            let _ = plant.kill();
+            let _ = controller.kill();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let (plant_status, ctl_status) = (plant_status.expect("reaped"), ctl_status.expect("reaped"));
+    let what = |s: &std::process::ExitStatus| {
+        use std::os::unix::process::ExitStatusExt;
+        match (s.code(), s.signal()) {
+            (Some(c), _) => format!("exit {c}"),
+            (None, Some(sig)) => format!("killed by signal {sig}"),
+            _ => "unknown".into(),
+        }
+    };
+    let children = [what(&plant_status), what(&ctl_status)];
     let floor = match floor_thread {
         Some(t) => Some(
             t.join()
@@ -204,15 +258,36 @@ pub fn run(
     let read = |name: &str| -> Result<String, String> {
         std::fs::read_to_string(out.join(name)).map_err(|e| format!("{name}: {e}"))
     };
-    let plant_report: PlantReport = serde_json::from_str(&read("timing.json").map_err(|e| {
-        format!("the plant process failed (exit {plant_status}) and wrote no report: {e}")
-    })?)
-    .map_err(|e| e.to_string())?;
-    let controller_report: ControllerReport =
-        serde_json::from_str(&read("controller.json").map_err(|e| {
-            format!("the controller process failed (exit {ctl_status}) and wrote no report: {e}")
-        })?)
-        .map_err(|e| e.to_string())?;
+    let plant_report = read("timing.json")
+        .and_then(|t| serde_json::from_str::<PlantReport>(&t).map_err(|e| e.to_string()));
+    let controller_report = read("controller.json")
+        .and_then(|t| serde_json::from_str::<ControllerReport>(&t).map_err(|e| e.to_string()));
+    let (plant_report, controller_report) = match (plant_report, controller_report) {
+        (Ok(p), Ok(c)) => (p, c),
+        (p, c) => {
+            // Whatever happened to the children, run.json says it.
+            let mut what = Vec::new();
+            if let Err(e) = &p {
+                what.push(format!("the plant ({}) wrote no report ({e})", children[0]));
+            }
+            if let Err(e) = &c {
+                what.push(format!(
+                    "the controller ({}) wrote no report ({e})",
+                    children[1]
+                ));
+            }
+            let failure = RunFailure {
+                what_happened: what.join("; "),
+                children: children.clone(),
+                plant: p.ok(),
+                controller: c.ok(),
+                interrupted: forwarded.is_some(),
+            };
+            let json = serde_json::to_string_pretty(&failure).map_err(|e| e.to_string())?;
+            std::fs::write(out.join("run.json"), json).map_err(|e| e.to_string())?;
+            return Err(failure.what_happened);
+        }
+    };
     let miss_ratio_to_floor = floor.as_ref().map(|f| {
         if f.over_threshold > 0.0 {
             plant_report.miss_rate / f.over_threshold
@@ -231,6 +306,8 @@ pub fn run(
             plant_status.code().unwrap_or(-1),
             ctl_status.code().unwrap_or(-1),
         ],
+        children,
+        interrupted: forwarded.is_some(),
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("run.json"), json).map_err(|e| e.to_string())?;

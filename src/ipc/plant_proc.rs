@@ -11,11 +11,11 @@
 //! at the torque-rate limit.
 use crate::alloc_count;
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::report::{write_all, Log};
+use crate::report::{LogSink, Row, SafetyReport};
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
 use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
-use armloop_plant::{RunResult, Status, TickOutput, TickRecord};
+use armloop_plant::{Status, TickOutput, TickRecord};
 use armloop_shared::msg::PlantState;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -133,15 +133,36 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     }
 
     let ticks = sc.ticks();
+    // The log streams to disk as the run goes, through a bounded queue to a thread that is
+    // not the loop's: the loop never blocks on it (a full queue drops and counts), memory is
+    // constant for any duration, and the file holds every row up to the last flush (once a
+    // second) if the plant is killed.
     let (tx, rx) = sync_channel::<LogItem<N, D>>(4096);
-    let logger = std::thread::spawn(move || {
-        let mut records = Vec::with_capacity(ticks as usize);
-        let mut timings = Vec::with_capacity(ticks as usize);
+    let (n, d) = sc.dims();
+    let mut sink = LogSink::create(out, &sc.name, n, d, sc.log_every)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut ticks_csv = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
+    let logger = std::thread::spawn(move || -> Result<LogSink, String> {
+        let mut error = None;
         for item in rx {
-            records.push(item.record);
-            timings.push(item.timing);
+            let r = sink.push(&Row::of(&item.record)).and_then(|()| {
+                ticks_csv
+                    .serialize(item.timing)
+                    .map_err(std::io::Error::other)
+            });
+            if let Err(e) = r {
+                error.get_or_insert(e);
+            }
+            if sink.rows() % 1000 == 0 {
+                let _ = sink.flush();
+                let _ = ticks_csv.flush();
+            }
         }
-        (records, timings)
+        ticks_csv.flush().map_err(|e| e.to_string())?;
+        match error {
+            Some(e) => Err(format!("writing the log: {e}")),
+            None => Ok(sink),
+        }
     });
 
     let mut plant = crate::sim::plant(sc, arms);
@@ -166,6 +187,8 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     // connections (about 140 allocations), which is start-up.
     let mut allocs_before = u64::MAX;
     let mut pool_before = 0;
+    let mut interrupted = None;
+    rt::stop_flag();
     alloc_count::use_pool(true);
     let mut next = now_ns() + period;
     for k in 0..ticks {
@@ -295,6 +318,11 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             break;
         }
         next += period;
+        // SIGINT or SIGTERM: stop at this tick boundary; the log and the reports follow.
+        if rt::stop_requested() {
+            interrupted = Some(k);
+            break;
+        }
     }
     let sc_counts = guard.state().counts;
     counts.safe_stops = sc_counts.safe_stops;
@@ -320,19 +348,15 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
         std::thread::sleep(std::time::Duration::from_millis(2));
     }
     drop(tx);
-    let (records, timings) = logger
+    let mut sink = logger
         .join()
-        .map_err(|_| "log thread panicked".to_string())?;
-
-    let mut run = Log::of(&RunResult { records, status });
-    run.safety = Some(crate::report::SafetyReport::of(guard.state()));
-    let summary =
-        write_all(out, &sc.name, &run).map_err(|e| format!("writing {}: {e}", out.display()))?;
-    let mut w = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
-    for t in &timings {
-        w.serialize(t).map_err(|e| e.to_string())?;
+        .map_err(|_| "log thread panicked".to_string())??;
+    if let Some(k) = interrupted {
+        sink.interrupted(format!("by a signal after tick {k}"));
     }
-    w.flush().map_err(|e| e.to_string())?;
+    let summary = sink
+        .finish(status, Some(SafetyReport::of(guard.state())))
+        .map_err(|e| format!("writing {}: {e}", out.display()))?;
 
     let (u, s) = rt::cpu_time_ns();
     // "ok", "diverged at …" or "safe stop at …: cause", as the summary says.
