@@ -347,6 +347,7 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                 }
             };
             let samples = 2000u32;
+            let limits = safety_limits(sc, &arms)?;
             let min_ratio = 0.2 * sc.controller.singular_ratio;
             let mut q = arms.q0;
             for s in 0..=samples {
@@ -363,6 +364,24 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                     ));
                 };
                 let step = (next - q).abs();
+                // The reference's joint rates: what the arm must do between two points of the
+                // walk, against its speed limits (the safety layer's, so that a run does not
+                // trip on its own reference).
+                if s > 0 && span > 0.0 {
+                    let dt = span / f64::from(samples);
+                    if let Some(i) = (0..N).find(|&i| step[i] / dt > limits.velocity[i]) {
+                        return Err(err(
+                            "trajectory",
+                            format!(
+                                "the reference at t = {t:.3} s needs joint {} at {:.2} rad/s, over \
+                                 its speed limit {:.2} rad/s",
+                                i + 1,
+                                step[i] / dt,
+                                limits.velocity[i]
+                            ),
+                        ));
+                    }
+                }
                 q = next;
                 if let Err(m) = within_limits::<A, N, D>(&arms.plant, &q, &step) {
                     return Err(err(

@@ -934,6 +934,24 @@ impl Scenario {
                 point("trajectory.center", center)?;
                 pos("trajectory.radius", *radius)?;
                 pos("trajectory.period", *period)?;
+                // The reference's rates: a circle the loop samples fewer than 20 times a turn
+                // moves further between ticks than the loop can follow.
+                if *period < 20.0 * self.dt() {
+                    return Err(err(
+                        "trajectory.period",
+                        format!(
+                            "must be at least 20 control periods ({} s), got {period} s",
+                            20.0 * self.dt()
+                        ),
+                    ));
+                }
+                let (speed, accel) = (
+                    radius * std::f64::consts::TAU / period,
+                    radius * (std::f64::consts::TAU / period).powi(2),
+                );
+                if !(speed.is_finite() && accel.is_finite()) {
+                    return Err(err("trajectory.radius", "gives a non-finite speed"));
+                }
                 finite("trajectory.phase", &[*phase])?;
                 orient("trajectory.orientation", orientation)?;
                 if let Some(nv) = normal {
@@ -963,6 +981,15 @@ impl Scenario {
                 point("trajectory.from", from)?;
                 point("trajectory.to", to)?;
                 pos("trajectory.duration", *duration)?;
+                if *duration < 10.0 * self.dt() {
+                    return Err(err(
+                        "trajectory.duration",
+                        format!(
+                            "must be at least 10 control periods ({} s), got {duration} s",
+                            10.0 * self.dt()
+                        ),
+                    ));
+                }
                 orient("trajectory.from_orientation", from_orientation)?;
                 orient("trajectory.to_orientation", to_orientation)?;
             }

@@ -284,3 +284,46 @@ fn an_hour_runs_in_the_memory_of_a_minute() {
         "{hour} KiB after an hour vs {minute} KiB"
     );
 }
+
+#[test]
+fn the_references_rates_are_checked() {
+    // A circle the loop samples 10 times a turn.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("period = 6.283185307179586", "period = 0.01");
+    let e = Scenario::parse(&text).unwrap_err().to_string();
+    assert!(e.contains("field `trajectory.period`") && e.contains("20 control periods"), "{e}");
+    // The Panda's quintic in a tenth of its time needs joints faster than their URDF limits.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/panda-singular.toml");
+    let fast = std::fs::read_to_string(&path).unwrap().replace("duration = 3.0", "duration = 0.3");
+    assert_ne!(fast, std::fs::read_to_string(&path).unwrap());
+    let e = armloop::scenario::Scenario::parse_in(&fast, path.parent().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("field `trajectory`") && e.contains("speed limit"), "{e}");
+}
+
+#[test]
+fn the_controller_takes_only_the_runs_states_in_order() {
+    // Issue 8: a fake state with the END flag or seq = u64::MAX stopped the controller.
+    use armloop::ipc::controller_proc::Refused;
+    use armloop_shared::msg::PlantState;
+    let state = |seq: u64, token: u64, flags: u32| PlantState {
+        seq,
+        token,
+        flags,
+        ..PlantState::default()
+    };
+    let mut r = Refused::default();
+    let token = 0xfeed;
+    assert!(r.accept(&state(5000, token, 0), token, None, 1000)); // a controller joining late
+    assert!(!r.accept(&state(11, 0xbad, PlantState::END), token, Some(10), 1000));
+    assert!(!r.accept(&state(u64::MAX, token, PlantState::END), token, Some(10), 1000));
+    assert!(!r.accept(&state(10, token, 0), token, Some(10), 1000));
+    assert!(!r.accept(&state(3, token, 0), token, Some(10), 1000));
+    assert!(r.accept(&state(11, token, PlantState::END), token, Some(10), 1000));
+    assert!(r.accept(&state(1011, token, 0), token, Some(10), 1000));
+    assert!(!r.accept(&state(1012, token, 0), token, Some(10), 1000));
+    assert_eq!((r.foreign, r.stale, r.jumped), (1, 2, 2));
+}

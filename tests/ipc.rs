@@ -682,3 +682,48 @@ fn a_killed_controller_still_gets_a_run_json_that_says_so() {
     assert_eq!(r["plant"]["counts"]["ticks"], 3000, "{r}");
     assert!(r["plant"]["counts"]["safe_stops"].as_u64().unwrap() >= 1);
 }
+
+#[test]
+fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
+    // Issue 8: a killed plant lost the whole log. It now streams: every row up to the last
+    // flush (once a second) is on disk, and run.json says what happened.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 20.0, "");
+    let out = dir.path().join("out");
+    let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let start = Instant::now();
+    // 2 500 rows of about 400 bytes: past two flushes.
+    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 1_000_000 {
+        assert!(start.elapsed() < Duration::from_secs(30), "the run never logged");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pids = Command::new("pgrep")
+        .args(["-f", &format!("armloop plant {}", sc.display())])
+        .output()
+        .unwrap();
+    let pid: u32 = String::from_utf8_lossy(&pids.stdout)
+        .lines()
+        .next()
+        .expect("the plant's pid")
+        .trim()
+        .parse()
+        .unwrap();
+    signal(pid, "KILL");
+    let o = wait_with_timeout(run, Duration::from_secs(30));
+    assert!(!o.status.success());
+    let r = json(&out.join("run.json"));
+    assert_eq!(r["children"][0], "killed by signal 9", "{r}");
+    assert!(r["what_happened"].as_str().unwrap().contains("plant"), "{r}");
+    assert!(r["controller"]["exit"].as_str().unwrap().starts_with("plant gone"), "{r}");
+    // The rows written before the kill are whole (the last line may be cut off by the kill).
+    let text = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let fields = lines[0].split(',').count();
+    let whole = lines[1..lines.len() - 1]
+        .iter()
+        .filter(|l| l.split(',').count() == fields)
+        .count();
+    assert_eq!(whole, lines.len() - 2, "a broken row before the last");
+    assert!(whole >= 2000, "only {whole} rows survived");
+}

@@ -59,6 +59,27 @@ pub struct Refused {
     pub jumped: u64,
 }
 
+impl Refused {
+    /// Whether the controller takes state `s`: it carries the run's `token`, and its
+    /// sequence comes after `last` (the last state taken) by at most `max_jump` + 1. The first
+    /// state may have any sequence (a restarted controller joins mid-run). A refusal is
+    /// counted.
+    pub fn accept(&mut self, s: &PlantState, token: u64, last: Option<u64>, max_jump: u64) -> bool {
+        if s.token != token {
+            self.foreign += 1;
+            false
+        } else if last.is_some_and(|l| s.seq <= l) {
+            self.stale += 1;
+            false
+        } else if last.is_some_and(|l| s.seq > l.saturating_add(1).saturating_add(max_jump)) {
+            self.jumped += 1;
+            false
+        } else {
+            true
+        }
+    }
+}
+
 /// What `controller.json` holds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerReport {
@@ -168,20 +189,8 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             // Only the run's states, in order: a state without the token, or whose sequence
             // goes back or jumps further than a live plant can, is dropped and counted. (The
             // first state may have any sequence: a restarted controller joins mid-run.)
-            let (newest, n) = ports.newest_state(|s| {
-                if s.token != opts.token {
-                    refused.foreign += 1;
-                    false
-                } else if last_seq.is_some_and(|l| s.seq <= l) {
-                    refused.stale += 1;
-                    false
-                } else if last_seq.is_some_and(|l| s.seq > l + 1 + max_jump) {
-                    refused.jumped += 1;
-                    false
-                } else {
-                    true
-                }
-            })?;
+            let (newest, n) =
+                ports.newest_state(|s| refused.accept(s, opts.token, last_seq, max_jump))?;
             skipped += n;
             if let Some(s) = newest {
                 break s;
