@@ -155,5 +155,95 @@ pub fn generate() -> Result<String, String> {
         };
         arms::dispatch(&sc, w).map_err(|e| e.to_string())??;
     }
+    let sc = scenario(LawKind::Paper);
+    arms::dispatch(&sc, WriteSafety { out: &mut s }).map_err(|e| e.to_string())??;
     Ok(s)
+}
+
+/// Ticks of the safety layer's vector.
+pub const SAFETY_TICKS: usize = 400;
+
+/// Writes `SAFETY_CONFIG` and `SAFETY: [SafetyTick; SAFETY_TICKS]`: the f32 safety layer of the
+/// paper's arm (its default limits) on the paper law's closed loop, all in f32 as on the
+/// target, with faults injected: NaN commands at ticks 50–59, no command at 100–129 (a safe
+/// stop at the 20th miss, a re-arm 100 commands later), and 5 000 N·m at 300. Each tick holds the layer's inputs (q,
+/// q̇, G(q), the command and whether one came) and its output (τ, flags).
+struct WriteSafety<'a> {
+    out: &'a mut String,
+}
+
+impl Visit for WriteSafety<'_> {
+    type Out = Result<(), String>;
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> Self::Out {
+        use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};
+        use armloop_shared::{Dynamics, SVector};
+        let s = self.out;
+        let host = arms::safety(sc, &arms).map_err(|e| e.to_string())?;
+        let c = host.config();
+        let f = |v: &SVector<f64, N>| v.map(|x| x as f32);
+        let limits = JointLimits {
+            lower: f(&c.limits.lower),
+            upper: f(&c.limits.upper),
+            velocity: f(&c.limits.velocity),
+            torque: f(&c.limits.torque),
+            torque_rate: f(&c.limits.torque_rate),
+        };
+        let safety = Safety::try_new(SafetyConfig::<f32, N>::new(limits, sc.dt(), f(&c.damping)))
+            .map_err(|e| e.to_string())?;
+        let _ = writeln!(
+            s,
+            "const SAFETY_CONFIG: SafetyConfigBits = SafetyConfigBits {{ lower: {}, upper: {}, \
+             velocity: {}, torque: {}, torque_rate: {}, damping: {}, dt: {} }};",
+            bits(limits.lower.as_slice()),
+            bits(limits.upper.as_slice()),
+            bits(limits.velocity.as_slice()),
+            bits(limits.torque.as_slice()),
+            bits(limits.torque_rate.as_slice()),
+            bits(f(&c.damping).as_slice()),
+            bits(&[sc.dt() as f32]),
+        );
+        let model = arms.model.cast_to::<f32>();
+        let mut p = plant(sc, &arms);
+        let mut ctl = scenario_controller::<f32, A, N, D>(sc, &arms).map_err(|e| e.to_string())?;
+        let mut st = SafetyState::new();
+        let _ = writeln!(s, "const SAFETY: [SafetyTick; {SAFETY_TICKS}] = [");
+        for k in 0..SAFETY_TICKS {
+            let m = p.measure().map_err(|e| e.to_string())?;
+            let (cmd, _) = ctl.step(&m, st.mode != armloop_controller::safety::Mode::Armed);
+            let mf = m.cast::<f32>();
+            let g = model.gravity(&mf.q);
+            let command = match k {
+                50..60 => Some(SVector::<f32, N>::repeat(f32::NAN)),
+                100..130 => None,
+                300 => Some(SVector::repeat(5000.0)),
+                _ => Some(cmd.tau),
+            };
+            let out = safety.process(&mut st, &mf.q, &mf.qd, &g, command.as_ref());
+            let _ = writeln!(
+                s,
+                "    SafetyTick {{ q: {}, qd: {}, g: {}, cmd: {}, present: {}, tau: {}, flags: {} }},",
+                bits(mf.q.as_slice()),
+                bits(mf.qd.as_slice()),
+                bits(g.as_slice()),
+                bits(command.unwrap_or(SVector::zeros()).as_slice()),
+                command.is_some(),
+                bits(out.tau.as_slice()),
+                out.flags.bits()
+            );
+            p.advance(&out.tau.map(f64::from))
+                .map_err(|e| e.to_string())?;
+        }
+        let _ = writeln!(s, "];\n");
+        let c = st.counts;
+        let _ = writeln!(
+            s,
+            "// Host counts: rejected {}, held {}, safe stops {}, rate-limited {}, clipped {}.",
+            c.rejected, c.held, c.safe_stops, c.rate_limited, c.clipped
+        );
+        Ok(())
+    }
 }

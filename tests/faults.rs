@@ -293,15 +293,23 @@ fn the_references_rates_are_checked() {
         .unwrap()
         .replace("period = 6.283185307179586", "period = 0.01");
     let e = Scenario::parse(&text).unwrap_err().to_string();
-    assert!(e.contains("field `trajectory.period`") && e.contains("20 control periods"), "{e}");
+    assert!(
+        e.contains("field `trajectory.period`") && e.contains("20 control periods"),
+        "{e}"
+    );
     // The Panda's quintic in a tenth of its time needs joints faster than their URDF limits.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/panda-singular.toml");
-    let fast = std::fs::read_to_string(&path).unwrap().replace("duration = 3.0", "duration = 0.3");
+    let fast = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("duration = 3.0", "duration = 0.3");
     assert_ne!(fast, std::fs::read_to_string(&path).unwrap());
     let e = armloop::scenario::Scenario::parse_in(&fast, path.parent().unwrap())
         .unwrap_err()
         .to_string();
-    assert!(e.contains("field `trajectory`") && e.contains("speed limit"), "{e}");
+    assert!(
+        e.contains("field `trajectory`") && e.contains("speed limit"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -319,7 +327,12 @@ fn the_controller_takes_only_the_runs_states_in_order() {
     let token = 0xfeed;
     assert!(r.accept(&state(5000, token, 0), token, None, 1000)); // a controller joining late
     assert!(!r.accept(&state(11, 0xbad, PlantState::END), token, Some(10), 1000));
-    assert!(!r.accept(&state(u64::MAX, token, PlantState::END), token, Some(10), 1000));
+    assert!(!r.accept(
+        &state(u64::MAX, token, PlantState::END),
+        token,
+        Some(10),
+        1000
+    ));
     assert!(!r.accept(&state(10, token, 0), token, Some(10), 1000));
     assert!(!r.accept(&state(3, token, 0), token, Some(10), 1000));
     assert!(r.accept(&state(11, token, PlantState::END), token, Some(10), 1000));

@@ -695,7 +695,10 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
     let start = Instant::now();
     // 2 500 rows of about 400 bytes: past two flushes.
     while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 1_000_000 {
-        assert!(start.elapsed() < Duration::from_secs(30), "the run never logged");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run never logged"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let pids = Command::new("pgrep")
@@ -714,8 +717,17 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
     assert!(!o.status.success());
     let r = json(&out.join("run.json"));
     assert_eq!(r["children"][0], "killed by signal 9", "{r}");
-    assert!(r["what_happened"].as_str().unwrap().contains("plant"), "{r}");
-    assert!(r["controller"]["exit"].as_str().unwrap().starts_with("plant gone"), "{r}");
+    assert!(
+        r["what_happened"].as_str().unwrap().contains("plant"),
+        "{r}"
+    );
+    assert!(
+        r["controller"]["exit"]
+            .as_str()
+            .unwrap()
+            .starts_with("plant gone"),
+        "{r}"
+    );
     // The rows written before the kill are whole (the last line may be cut off by the kill).
     let text = std::fs::read_to_string(out.join("log.csv")).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -12,6 +12,7 @@
 #![no_std]
 #![no_main]
 
+use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};
 use armloop_controller::{
     ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
     PaperLaw, Posture, Reference, Trajectory,
@@ -61,6 +62,28 @@ struct ChainConfig<const D: usize, const N: usize> {
     q0: [u32; N],
     pkp: [u32; N],
     pkv: [u32; N],
+}
+
+/// The safety layer's configuration the vectors were recorded with.
+struct SafetyConfigBits {
+    lower: [u32; 2],
+    upper: [u32; 2],
+    velocity: [u32; 2],
+    torque: [u32; 2],
+    torque_rate: [u32; 2],
+    damping: [u32; 2],
+    dt: [u32; 1],
+}
+
+/// One tick of the safety layer: its inputs and the host's output.
+struct SafetyTick {
+    q: [u32; 2],
+    qd: [u32; 2],
+    g: [u32; 2],
+    cmd: [u32; 2],
+    present: bool,
+    tau: [u32; 2],
+    flags: u16,
 }
 
 include!("../golden/vectors.rs");
@@ -416,6 +439,108 @@ fn measure_step<A, const N: usize, const D: usize>(
     );
 }
 
+/// The safety layer of the vectors, in f32 as the host ran it.
+#[inline(never)]
+fn safety_layer() -> Safety<f32, 2> {
+    let c = &SAFETY_CONFIG;
+    let limits = JointLimits {
+        lower: v2(&c.lower),
+        upper: v2(&c.upper),
+        velocity: v2(&c.velocity),
+        torque: v2(&c.torque),
+        torque_rate: v2(&c.torque_rate),
+    };
+    let dt = f64::from(f(c.dt[0]));
+    match Safety::try_new(SafetyConfig::new(limits, dt, v2(&c.damping))) {
+        Ok(s) => s,
+        Err(e) => {
+            hprintln!("safety configuration: {}", e);
+            debug::exit(debug::EXIT_FAILURE);
+            loop {}
+        }
+    }
+}
+
+/// Replays the safety layer's vector: the same torque bits and flags as the host, or a
+/// mismatch report. Returns the worst difference in ulp (u32::MAX for a flag mismatch).
+#[inline(never)]
+fn replay_safety(safety: &Safety<f32, 2>) -> u32 {
+    let mut st = SafetyState::new();
+    let mut worst = 0;
+    for (i, t) in SAFETY.iter().enumerate() {
+        let cmd = v2(&t.cmd);
+        let out = safety.process(
+            &mut st,
+            &v2(&t.q),
+            &v2(&t.qd),
+            &v2(&t.g),
+            t.present.then_some(&cmd),
+        );
+        for j in 0..2 {
+            let d = ulp_diff(out.tau[j], f(t.tau[j]));
+            worst = worst.max(d);
+            if d > MAX_ULP {
+                hprintln!("MISMATCH safety tick {} joint {}: {} ulp", i, j, d);
+            }
+        }
+        if out.flags.bits() != t.flags {
+            hprintln!(
+                "MISMATCH safety tick {}: flags {} vs host {}",
+                i,
+                out.flags.bits(),
+                t.flags
+            );
+            worst = u32::MAX;
+        }
+    }
+    let c = st.counts;
+    hprintln!(
+        "golden safety layer: {} ticks, worst difference {} ulp (rejected {}, held {}, safe stops {}, re-arms {})",
+        SAFETY.len(),
+        worst,
+        c.rejected,
+        c.held,
+        c.safe_stops,
+        c.rearms
+    );
+    worst
+}
+
+/// Instructions per safety-layer sample, over the vector's armed ticks 150–199 repeated 20
+/// times, less the loop's own cost.
+#[inline(never)]
+fn safety_instructions(safety: &Safety<f32, 2>, per_tick: u32) -> u32 {
+    let ticks = &SAFETY[300..350];
+    let prepared: [(SVector<f32, 2>, SVector<f32, 2>, SVector<f32, 2>, SVector<f32, 2>); 50] =
+        core::array::from_fn(|i| {
+            let t = &ticks[i];
+            (v2(&t.q), v2(&t.qd), v2(&t.g), v2(&t.cmd))
+        });
+    let mut st = SafetyState::new();
+    let reps = 20u32;
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for (q, qd, g, c) in prepared.iter() {
+            core::hint::black_box(safety.process(
+                &mut st,
+                core::hint::black_box(q),
+                core::hint::black_box(qd),
+                core::hint::black_box(g),
+                Some(core::hint::black_box(c)),
+            ));
+        }
+    }
+    let with = elapsed(start, SYST::get_current());
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for p in prepared.iter() {
+            core::hint::black_box(core::hint::black_box(p));
+        }
+    }
+    let empty = elapsed(start, SYST::get_current());
+    with.saturating_sub(empty) * per_tick / (reps * prepared.len() as u32)
+}
+
 const PAINT: u32 = 0xdead_beef;
 const PAINT_WORDS: usize = 4096;
 
@@ -522,6 +647,8 @@ fn main() -> ! {
         &UR5_CONFIG,
     );
     worst = worst.max(replay("ur5 position (paper)", &ur5, &UR5, chain_tick));
+    let safety = safety_layer();
+    worst = worst.max(replay_safety(&safety));
 
     let (e0, e1) = closed_loop(&PAPER_CONFIG);
     hprintln!(
@@ -544,6 +671,10 @@ fn main() -> ! {
     measure_step("panda pose (paper)", &panda, &prepared, per_tick);
     let prepared = core::array::from_fn(|i| chain_inputs(&UR5[i]));
     measure_step("ur5 position (paper)", &ur5, &prepared, per_tick);
+    hprintln!(
+        "instructions per safety-layer sample (2-link): {}",
+        safety_instructions(&safety, per_tick)
+    );
 
     let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite();
     hprintln!("{}", if ok { "FIRMWARE OK" } else { "FIRMWARE FAILED" });
