@@ -568,9 +568,10 @@ fn stack_use(f: impl FnOnce()) -> usize {
 }
 
 /// A short closed loop on the target: the f32 arm stepped by RK4 under the paper law.
-fn closed_loop(c: &Config) -> (f32, f32) {
+fn closed_loop(c: &Config, safety: &Safety<f32, 2>) -> (f32, f32, u64) {
     let arm = TwoLink::<f32>::paper();
     let ctl = controller(c, Kind::Paper);
+    let mut guard = SafetyState::new();
     let traj = Trajectory::Circle {
         center: SVector::<f32, 2>::new(0.0, 5.0),
         u: SVector::<f32, 2>::new(1.0, 0.0),
@@ -610,12 +611,16 @@ fn closed_loop(c: &Config) -> (f32, f32) {
         if k == 0 {
             e0 = e;
         }
-        tau = ctl.step(&mut state, &m, &r).tau;
+        // The controller's command goes to the arm through the safety layer, as on the host.
+        let cmd = ctl.step(&mut state, &m, &r).tau;
+        tau = safety
+            .process(&mut guard, &s.q, &s.qd, &arm.gravity(&s.q), Some(&cmd))
+            .tau;
         for _ in 0..sub {
             s = rk4_step(&arm, &s, &tau, dt / sub as f32).unwrap_or(s);
         }
     }
-    (e0, e)
+    (e0, e, guard.counts.safe_stops)
 }
 
 #[entry]
@@ -650,11 +655,12 @@ fn main() -> ! {
     let safety = safety_layer();
     worst = worst.max(replay_safety(&safety));
 
-    let (e0, e1) = closed_loop(&PAPER_CONFIG);
+    let (e0, e1, stops) = closed_loop(&PAPER_CONFIG, &safety);
     hprintln!(
-        "closed loop on target (paper law, k = 0.6, 1 s): |e| {} m -> {} m",
+        "closed loop on target (paper law, k = 0.6, 1 s, through the safety layer): |e| {} m -> {} m, {} safe stops",
         e0,
-        e1
+        e1,
+        stops
     );
 
     let per_tick = calibrate();
@@ -676,7 +682,7 @@ fn main() -> ! {
         safety_instructions(&safety, per_tick)
     );
 
-    let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite();
+    let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite() && stops == 0;
     hprintln!("{}", if ok { "FIRMWARE OK" } else { "FIRMWARE FAILED" });
     debug::exit(if ok {
         debug::EXIT_SUCCESS
