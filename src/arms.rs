@@ -327,7 +327,9 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
             safety(sc, &arms)?;
             resume(sc)?;
             if sc.arm.kind == ArmKind::TwoLink {
-                return sc.check_reachable_two_link();
+                // The workspace analytically; then the same walk as any arm, for the joint
+                // limits and speeds.
+                sc.check_reachable_two_link()?;
             }
             // Walk the reference's path at 2 000 points, following it by inverse kinematics
             // from the start: every point must be reached inside the joint limits and away

@@ -101,8 +101,9 @@ fn vector<T: Real, const L: usize>(b: &mut Bytes) -> SVector<T, L> {
     SVector::from_fn(|_, _| T::lit(b.float()))
 }
 
-/// Steps one controller on one input and checks every invariant; returns the flags.
-fn step_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const D: usize>(
+/// Steps one controller and the safety layer over [`STEPS`] samples of one input and checks
+/// every invariant; returns the union of the flags.
+fn steps_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const D: usize>(
     b: &mut Bytes,
     arm: A,
 ) -> Flags {
@@ -123,47 +124,68 @@ fn step_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const D
         cfg.torque_limit = Some(SVector::repeat(T::lit(limit)));
     }
     let ctl = Controller::try_new(cfg).expect("fuzzed configs are valid by construction");
-    let m = Measurement::<T, N, D> {
-        t: T::lit(b.float()),
-        q: vector(b),
-        qd: vector(b),
-        qdd: vector(b),
-        x: vector(b),
-        xd: vector(b),
-        xdd: vector(b),
-    };
-    let r = Reference::<T, D> {
-        x: vector(b),
-        xd: vector(b),
-        xdd: vector(b),
-    };
-    let cmd = ctl.step(&mut ControllerState::new(), &m, &r);
-    assert!(
-        cmd.tau.iter().all(|x| x.is_finite()),
-        "non-finite torque {:?} for {m:?} {r:?}",
-        cmd.tau
-    );
-    let bad = m.first_non_finite().or_else(|| r.first_non_finite());
-    if bad.is_some() {
+    // A short sequence on the same states, so that the layers' memory is exercised too: the
+    // rate limit, holds, the reflex, the safe stop after two misses and the re-arm after two
+    // commands.
+    let safety = safety::<N>();
+    let mut ctl_state = ControllerState::new();
+    let mut safety_state = SafetyState::new();
+    let mut flags = Flags::empty();
+    for _ in 0..STEPS {
+        let m = Measurement::<T, N, D> {
+            t: T::lit(b.float()),
+            q: vector(b),
+            qd: vector(b),
+            qdd: vector(b),
+            x: vector(b),
+            xd: vector(b),
+            xdd: vector(b),
+        };
+        let r = Reference::<T, D> {
+            x: vector(b),
+            xd: vector(b),
+            xdd: vector(b),
+        };
+        let cmd = ctl.step(&mut ctl_state, &m, &r);
         assert!(
-            cmd.flags
-                .contains(Flags::NON_FINITE_INPUT | Flags::FALLBACK)
-                && cmd.error.is_some(),
-            "non-finite input {bad:?} not flagged"
+            cmd.tau.iter().all(|x| x.is_finite()),
+            "non-finite torque {:?} for {m:?} {r:?}",
+            cmd.tau
         );
+        let bad = m.first_non_finite().or_else(|| r.first_non_finite());
+        if bad.is_some() {
+            assert!(
+                cmd.flags
+                    .contains(Flags::NON_FINITE_INPUT | Flags::FALLBACK)
+                    && cmd.error.is_some(),
+                "non-finite input {bad:?} not flagged"
+            );
+        }
+        if let Some(l) = ctl.config().torque_limit {
+            assert!(cmd.tau.iter().zip(l.iter()).all(|(t, l)| t.abs() <= *l));
+        }
+        // The safety layer on its output, with the measured state as the robot sees it; one
+        // command in four is lost.
+        let tau = cmd.tau.map(|x| x.to_f64());
+        let q = m.q.map(|x| x.to_f64());
+        let qd = m.qd.map(|x| x.to_f64());
+        let g = vector::<f64, N>(b);
+        let command = (b.byte() % 4 != 0).then_some(&tau);
+        let last = safety_state.applied().copied();
+        let out = safety.process(&mut safety_state, &q, &qd, &g, command);
+        assert!(out.tau.iter().all(|x| x.is_finite() && x.abs() <= 1000.0));
+        if let Some(last) = last {
+            let step = (out.tau - last).amax();
+            assert!(step <= 100.0 * (1.0 + 1e-12), "a torque step of {step} N·m");
+        }
+        flags.insert(cmd.flags);
+        flags.insert(out.flags);
     }
-    if let Some(l) = ctl.config().torque_limit {
-        assert!(cmd.tau.iter().zip(l.iter()).all(|(t, l)| t.abs() <= *l));
-    }
-    // The safety layer on its output, with the measured state as the robot sees it.
-    let tau = cmd.tau.map(|x| x.to_f64());
-    let q = m.q.map(|x| x.to_f64());
-    let qd = m.qd.map(|x| x.to_f64());
-    let g = vector::<f64, N>(b);
-    let out = safety::<N>().process(&mut SafetyState::new(), &q, &qd, &g, Some(&tau));
-    assert!(out.tau.iter().all(|x| x.is_finite() && x.abs() <= 1000.0));
-    cmd.flags
+    flags
 }
+
+/// Samples per fuzz input.
+pub const STEPS: usize = 4;
 
 fn safety<const N: usize>() -> Safety<f64, N> {
     let limits = JointLimits {
@@ -173,7 +195,11 @@ fn safety<const N: usize>() -> Safety<f64, N> {
         torque: SVector::repeat(1000.0),
         torque_rate: SVector::repeat(1e5),
     };
-    Safety::try_new(SafetyConfig::new(limits, 1e-3, SVector::repeat(10.0))).expect("valid")
+    let mut c = SafetyConfig::new(limits, 1e-3, SVector::repeat(10.0));
+    c.max_misses = 2;
+    c.rearm_ticks = 2;
+    c.lowpass_hz = Some(100.0);
+    Safety::try_new(c).expect("valid")
 }
 
 /// The Panda, read once.
@@ -204,9 +230,9 @@ pub fn warm_up() {
 pub fn controller_step<T: Real>(data: &[u8]) -> Flags {
     let mut b = Bytes::new(data);
     match b.byte() % 16 {
-        0 => step_and_check::<T, _, 7, 6>(&mut b, panda().cast::<T>()),
-        1 => step_and_check::<T, _, 7, 3>(&mut b, panda().cast::<T>()),
-        _ => step_and_check::<T, _, 2, 2>(&mut b, TwoLink::<T>::paper()),
+        0 => steps_and_check::<T, _, 7, 6>(&mut b, panda().cast::<T>()),
+        1 => steps_and_check::<T, _, 7, 3>(&mut b, panda().cast::<T>()),
+        _ => steps_and_check::<T, _, 2, 2>(&mut b, TwoLink::<T>::paper()),
     }
 }
 

@@ -388,8 +388,15 @@ fn main() -> ExitCode {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
             };
+            let token = match armloop::ipc::run_token_from_env() {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let opts = PlantOptions {
-                token: armloop::ipc::run_token_from_env(),
+                token,
                 service,
                 rt: rt.options(),
                 connect_timeout,
@@ -424,8 +431,15 @@ fn main() -> ExitCode {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
             };
+            let token = match armloop::ipc::run_token_from_env() {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let opts = ControllerOptions {
-                token: armloop::ipc::run_token_from_env(),
+                token,
                 service,
                 wait,
                 guard_us,
@@ -540,12 +554,21 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
     let mut sink = report::LogSink::create(&dir, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut io_error = None;
+    // SIGINT or SIGTERM: stop after the tick, and write what ran.
+    armloop::rt::stop_flag();
     let (status, safety) = sim::simulate_each(sc, &mut |r| {
         if let Err(e) = sink.push(r) {
             io_error.get_or_insert(e);
         }
+        !armloop::rt::stop_requested()
     })
     .map_err(|e| e.to_string())?;
+    if armloop::rt::stop_requested() {
+        sink.interrupted(format!(
+            "by a signal after t = {:.3} s",
+            sink.rows() as f64 * sc.dt()
+        ));
+    }
     if let Some(e) = io_error {
         return Err(format!("writing {}: {e}", dir.display()));
     }
@@ -563,6 +586,9 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
         n.rms_last_second,
         s.max_abs_tau,
     );
+    if let Some(kib) = armloop::rt::peak_rss_kib() {
+        println!("  peak resident memory {kib} KiB");
+    }
     println!(
         "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg",
         dir.display()

@@ -64,7 +64,17 @@ impl OutputLock {
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     let holder = std::fs::read_to_string(&path).unwrap_or_default();
                     let pid: Option<u32> = holder.trim().parse().ok();
-                    let alive = pid.is_some_and(|p| Path::new(&format!("/proc/{p}")).exists());
+                    // A lock without a pid yet is being taken right now (the pid follows the
+                    // exclusive create): held, unless it is old.
+                    let fresh = std::fs::metadata(&path)
+                        .and_then(|m| m.modified())
+                        .ok()
+                        .and_then(|t| t.elapsed().ok())
+                        .is_some_and(|age| age < std::time::Duration::from_secs(5));
+                    let alive = match pid {
+                        Some(p) => Path::new(&format!("/proc/{p}")).exists(),
+                        None => fresh,
+                    };
                     if alive {
                         return Err(format!(
                             "{} is in use by another run (pid {}); choose another --out",

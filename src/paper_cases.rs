@@ -145,7 +145,14 @@ fn cell(s: &Summary) -> String {
             .split("t = ")
             .nth(1)
             .and_then(|r| r.split(' ').next());
-        return format!("**diverged** at {} s", t.unwrap_or("?"));
+        // The cases run with the safety layer, as every `sim` does: a loop that diverges ends
+        // in the reflex's safe stop (or, past it, in a divergence).
+        let what = if s.safe_stop.is_some_and(|st| st.cause.is_some()) {
+            "**safe stop** (reflex)"
+        } else {
+            "**diverged**"
+        };
+        return format!("{what} at {} s", t.unwrap_or("?"));
     }
     let n = &s.norm;
     let os = match n.overshoot_time {

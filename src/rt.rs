@@ -179,14 +179,9 @@ pub fn terminate(pid: u32) {
     }
 }
 
-/// The largest resident set of any child this process has waited for, KiB
-/// (`getrusage(RUSAGE_CHILDREN).ru_maxrss`).
-pub fn children_peak_rss_kib() -> u64 {
-    // SAFETY: rusage is plain data, valid when zeroed, and getrusage fills it.
-    let ru = unsafe {
-        let mut ru: libc::rusage = std::mem::zeroed();
-        libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru);
-        ru
-    };
-    u64::try_from(ru.ru_maxrss).unwrap_or(0)
+/// This process's peak resident set since its `exec`, KiB (`VmHWM` in `/proc/self/status`).
+pub fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }

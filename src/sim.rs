@@ -73,8 +73,8 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
         self.last_reference.as_ref()
     }
 
-    /// Sets the reference clock to `ticks` (a run that resumes a long one; time-compressed tests
-    /// of a 24 h run).
+    /// Sets the reference clock to `ticks`: the plant process's clock from its state, or a
+    /// time-compressed test of a 24 h run.
     pub fn set_clock(&mut self, ticks: u64) {
         self.clock.clock = ticks;
     }
@@ -177,7 +177,7 @@ pub fn plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
 fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
-    each: &mut dyn FnMut(&Row),
+    each: &mut dyn FnMut(&Row) -> bool,
 ) -> Result<(Status, SafetyReport), ScenarioError> {
     let mut p = plant(sc, arms);
     let mut c = scenario_controller::<T, A, N, D>(sc, arms)?;
@@ -215,7 +215,7 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     Ok((status, SafetyReport::of(guard.state())))
 }
 
-struct Simulate<'a>(&'a mut dyn FnMut(&Row));
+struct Simulate<'a>(&'a mut dyn FnMut(&Row) -> bool);
 
 impl Visit for Simulate<'_> {
     type Out = Result<(Status, SafetyReport), ScenarioError>;
@@ -232,10 +232,11 @@ impl Visit for Simulate<'_> {
 }
 
 /// Runs the scenario offline, handing each tick's row to `each` as it is made (constant
-/// memory for any duration); returns how it ended and the safety layer's counters.
+/// memory for any duration; `each` returns false to stop there); returns how it ended and the
+/// safety layer's counters.
 pub fn simulate_each(
     sc: &Scenario,
-    each: &mut dyn FnMut(&Row),
+    each: &mut dyn FnMut(&Row) -> bool,
 ) -> Result<(Status, SafetyReport), ScenarioError> {
     arms::dispatch(sc, Simulate(each))?
 }
@@ -243,7 +244,10 @@ pub fn simulate_each(
 /// Runs the scenario offline and keeps every row.
 pub fn simulate(sc: &Scenario) -> Result<Log, ScenarioError> {
     let mut rows = Vec::new();
-    let (status, safety) = simulate_each(sc, &mut |r| rows.push(r.clone()))?;
+    let (status, safety) = simulate_each(sc, &mut |r| {
+        rows.push(r.clone());
+        true
+    })?;
     let (n, d) = sc.dims();
     Ok(Log {
         n,

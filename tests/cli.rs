@@ -97,8 +97,23 @@ fn the_literal_law_ends_in_the_reflex_safe_stop() {
 #[test]
 fn a_diverging_run_reports_where_and_exits_cleanly() {
     let dir = tempfile::tempdir().unwrap();
-    // With the reflex off and the limits opened wide, the literal law diverges. (With the
-    // reflex off and the default limits, the rate limit holds it in a bounded limit cycle.)
+    // With the reflex off and the default limits, the rate limit holds the literal law in a
+    // bounded limit cycle that never settles.
+    let cycle = GOOD.replace("law = \"paper\"", "law = \"paper\"\nliteral = true")
+        + "\n[safety]\nreflex = false\n";
+    let sc = write(dir.path(), "cycle.toml", &cycle);
+    let out = dir.path().join("cycle");
+    let (code, _, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(s["norm"]["settling_time"].is_null(), "{s}");
+    assert!(s["norm"]["rms_last_second"].as_f64().unwrap() > 1e-3, "{s}");
+    assert!(
+        s["flagged_ticks"]["rate_limited"].as_u64().unwrap() > 100,
+        "{s}"
+    );
+    // With the reflex off and the limits opened wide, the literal law diverges.
     let text = GOOD.replace("law = \"paper\"", "law = \"paper\"\nliteral = true")
         + "\n[safety]\nreflex = false\ntorque = 1e12\ntorque_rate = 1e15\nvelocity = 1e9\n";
     let sc = write(dir.path(), "div.toml", &text);
@@ -129,10 +144,11 @@ fn paper_table_covers_every_case_law_and_reading() {
         .filter(|l| l.starts_with("| ") && !l.starts_with("| case"))
         .collect();
     assert_eq!(rows.len(), 10, "{stdout}");
-    // The literal law diverges in every case (k ≥ 0.6 > 0.5); the relaxed one in none.
+    // The literal law (k ≥ 0.6 > 0.5) ends in the reflex's safe stop in every case; the relaxed one
+    // in none.
     assert!(rows
         .iter()
-        .all(|r| r.trim_end().ends_with("s |") && r.contains("**diverged**")));
+        .all(|r| r.trim_end().ends_with("s |") && r.contains("**safe stop** (reflex)")));
     let json: Vec<serde_json::Value> =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("paper.json")).unwrap())
             .unwrap();
@@ -399,7 +415,9 @@ fn the_output_directory_comes_from_a_sanitised_name_and_is_locked() {
             .join("armloop.lock")
             .exists());
     }
-    assert!(!dir.path().join("x").exists() && !Path::new("/tmp/abs").join("log.csv").exists());
+    // `out/../../x` from the run's directory would be the temp dir's parent's `x`.
+    let escaped = dir.path().parent().unwrap().join("x");
+    assert!(!escaped.join("log.csv").exists() && !Path::new("/tmp/abs").join("log.csv").exists());
 
     // Issue 8: two runs writing to the same --out interleaved one file; now the second is
     // refused while the first holds the directory.

@@ -153,16 +153,24 @@ fn durations_rates_and_substeps_have_maxima_checked_at_once() {
 
 #[test]
 fn a_reference_that_leaves_the_workspace_between_ticks_is_refused() {
-    // At 1 Hz the samples of this circle (period 4 s, phase 0.5 rad) all keep the 0.1 m
-    // margin (the closest, at t = 1 s, is 0.103 m from the 6 m edge), but the circle itself
-    // touches the edge between them. The per-tick walk that this check replaced passed it.
+    // At 5 Hz, 20 samples a turn (the fewest the rate check allows), the samples of this
+    // circle straddle its top: the highest are 5.9997 m from the base, inside the 6 m edge,
+    // but the circle itself reaches 6.01 m between them. The per-tick walk that this check
+    // replaced passed it.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
     let text = std::fs::read_to_string(path)
         .unwrap()
-        .replace("control_hz = 1000.0", "control_hz = 1.0")
+        .replace("control_hz = 1000.0", "control_hz = 5.0")
         .replace("substeps = 10", "substeps = 1000")
-        .replace("radius = 0.5", "radius = 1.0")
-        .replace("period = 6.283185307179586", "period = 4.0\nphase = 0.5");
+        .replace("radius = 0.5", "radius = 1.01")
+        .replace(
+            "period = 6.283185307179586",
+            "period = 4.0\nphase = 0.15707963267948966",
+        )
+        .replace(
+            "name = \"default\"",
+            "name = \"default\"\nworkspace_margin = 0.0",
+        );
     let e = Scenario::parse(&text).unwrap_err().to_string();
     assert!(
         e.contains("field `trajectory`") && e.contains("workspace edge"),
@@ -274,11 +282,17 @@ fn an_hour_runs_in_the_memory_of_a_minute() {
             .count()
             - 1;
         assert_eq!(rows as f64, (seconds * 1000.0 / 1000.0).ceil());
-        armloop::rt::children_peak_rss_kib()
+        // The run's own high-water mark (VmHWM since its exec), which it prints.
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        let kib = stdout
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("peak resident memory "))
+            .expect("the run prints its peak memory");
+        kib.trim_end_matches(" KiB").parse::<u64>().unwrap()
     };
     let minute = run(60.0);
-    let hour = run(3600.0); // the peak over both children
-    println!("peak resident size: 60 s run {minute} KiB, 3600 s run at most {hour} KiB");
+    let hour = run(3600.0);
+    println!("peak resident size: 60 s run {minute} KiB, 3600 s run {hour} KiB");
     assert!(
         hour <= minute + minute / 2,
         "{hour} KiB after an hour vs {minute} KiB"

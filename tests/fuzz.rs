@@ -17,39 +17,59 @@ fn inputs(default: u64) -> u64 {
 }
 
 /// Runs the controller target in `T` and checks that it never allocated and that the inputs
-/// reached every outcome (not only the fallback).
+/// reached every outcome: the fallback and the linearised step, a singular Ĵ, and in the
+/// safety layer the rate limit, a rejection, a hold, the safe stop and the re-arm.
 fn controller<T: armloop_shared::Real>(seed: u64) {
     let n = inputs(1_000_000);
     fuzz::warm_up();
-    let (fallback, clean, singular) = (Cell::new(0u64), Cell::new(0u64), Cell::new(0u64));
+    let seen: [Cell<u64>; 8] = Default::default();
+    let kinds = [
+        Flags::FALLBACK,
+        Flags::SINGULAR,
+        Flags::RATE_LIMITED,
+        Flags::REJECTED,
+        Flags::HELD,
+        Flags::SAFE_STOP,
+        Flags::REARMED,
+    ];
     let allocated = Cell::new(0u64);
     fuzz::drive(
         |d| {
             let before = allocations();
             let f = fuzz::controller_step::<T>(d);
             allocated.set(allocated.get() + allocations() - before);
-            if f.contains(Flags::FALLBACK) {
-                fallback.set(fallback.get() + 1);
-            } else {
-                clean.set(clean.get() + 1);
+            for (c, k) in seen.iter().zip(kinds) {
+                c.set(c.get() + u64::from(f.contains(k)));
             }
-            singular.set(singular.get() + u64::from(f.contains(Flags::SINGULAR)));
+            seen[7].set(seen[7].get() + u64::from(!f.contains(Flags::FALLBACK)));
         },
         n,
         seed,
-        256,
+        512,
     );
     let allocated = allocated.get();
+    let v: Vec<u64> = seen.iter().map(Cell::get).collect();
     println!(
-        "{n} inputs: {} fallback, {} linearised ({} singular), {allocated} allocations",
-        fallback.get(),
-        clean.get(),
-        singular.get()
+        "{n} inputs of {} samples: {} with a fallback, {} without, {} singular; safety layer: \
+         {} rate-limited, {} rejected, {} held, {} safe stop, {} re-armed; {allocated} allocations",
+        fuzz::STEPS,
+        v[0],
+        v[7],
+        v[1],
+        v[2],
+        v[3],
+        v[4],
+        v[5],
+        v[6]
     );
     assert_eq!(allocated, 0, "the controller step allocated");
     assert!(
-        clean.get() > n / 5 && fallback.get() > n / 5 && singular.get() > 0,
-        "inputs did not cover every path"
+        v[7] > n / 5 && v[0] > n / 5,
+        "inputs did not cover both paths: {v:?}"
+    );
+    assert!(
+        v[1..7].iter().all(|c| *c > 0),
+        "a path was never reached: {v:?}"
     );
 }
 
@@ -97,14 +117,14 @@ fn wire_messages() {
     let n = inputs(1_000_000) / 10;
     let mut shaped = 0;
     let mut rng = Inputs::new(5);
-    let mut buf = vec![0u8; 384 + 104];
+    let mut buf = vec![0u8; 392 + 104];
     for i in 0..n {
         rng.fill(&mut buf);
         if i % 2 == 0 {
             // Half the states claim the 2-link shape, so that they reach the controller.
-            buf[380..382].copy_from_slice(&2u16.to_le_bytes());
-            buf[382..384].copy_from_slice(&2u16.to_le_bytes());
-            buf[384 + 100..384 + 102].copy_from_slice(&2u16.to_le_bytes());
+            buf[388..390].copy_from_slice(&2u16.to_le_bytes());
+            buf[390..392].copy_from_slice(&2u16.to_le_bytes());
+            buf[392 + 100..392 + 102].copy_from_slice(&2u16.to_le_bytes());
         }
         let len = if i % 7 == 0 {
             i as usize % buf.len()

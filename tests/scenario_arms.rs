@@ -112,17 +112,21 @@ fn the_reference_must_stay_reachable_and_inside_the_limits() {
             &format!("kind = \"quintic\"\nfrom = [0.4, 0.0, 0.45]\nto = {to}\nduration = 1.0\nfrom_orientation"),
         )
     };
-    // Out past the reach: the arm stretches on the way, so the singularity check fires before
-    // inverse kinematics runs out of reach (a point out of reach from the start is the
-    // `start` error above).
+    // Out past the reach in 1 s: the arm stretches on the way, so the joint-speed or the
+    // singularity check fires before inverse kinematics runs out of reach (a point out of
+    // reach from the start is the `start` error above).
     let e = error(&line("[1.2, 0.0, 0.45]"));
     assert!(
         e.contains("field `trajectory`")
-            && (e.contains("out of reach") || e.contains("singularity")),
+            && (e.contains("out of reach")
+                || e.contains("singularity")
+                || e.contains("speed limit")),
         "{e}"
     );
-    // Swinging over to the other side folds joint 2 past its limit on the way.
+    // Swinging over to the other side (slowly: 4 s, within the joints' speed limits) folds
+    // joint 2 past its limit on the way.
     let over = line("[-0.4, 0.1, 0.45]")
+        .replace("duration = 1.0", "duration = 4.0")
         .replace("task = \"pose\"", "task = \"position\"")
         .replace("from_orientation = [3.141592653589793, 0.0, 0.0]\n", "");
     let e = error(&over);

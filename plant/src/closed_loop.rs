@@ -43,8 +43,9 @@ pub struct RunResult<T: Real, const N: usize, const D: usize> {
 }
 
 /// Runs `ticks` samples: measure, ask `controller`, apply and integrate, handing each record
-/// to `record` as it is made (so that a run of any length needs constant memory). Stops with
-/// [`Status::Diverged`] instead of producing non-finite records.
+/// to `record` as it is made (so that a run of any length needs constant memory); `record`
+/// returns false to stop the run there (an interrupt). Stops with [`Status::Diverged`] instead
+/// of producing non-finite records.
 pub fn run_each<T, A, F, R, const N: usize, const D: usize>(
     plant: &mut Plant<T, A, N, D>,
     ticks: u64,
@@ -55,7 +56,7 @@ where
     T: Real,
     A: SerialArm<T, N, D>,
     F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
-    R: FnMut(&TickRecord<T, N, D>),
+    R: FnMut(&TickRecord<T, N, D>) -> bool,
 {
     for _ in 0..ticks {
         let k = plant.tick();
@@ -64,9 +65,12 @@ where
             Err(d) => return Status::Diverged(d),
         };
         let out = controller(&meas);
-        record(&TickRecord { k, meas, out });
+        let go_on = record(&TickRecord { k, meas, out });
         if let Err(d) = plant.advance(&out.tau) {
             return Status::Diverged(d);
+        }
+        if !go_on {
+            break;
         }
     }
     Status::Ok
@@ -84,6 +88,9 @@ where
     F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
 {
     let mut records = Vec::with_capacity(ticks.min(1 << 20) as usize);
-    let status = run_each(plant, ticks, controller, |r| records.push(*r));
+    let status = run_each(plant, ticks, controller, |r| {
+        records.push(*r);
+        true
+    });
     RunResult { records, status }
 }

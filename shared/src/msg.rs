@@ -13,7 +13,7 @@
 //! ([`PlantState::to_le_bytes`], [`PlantState::from_le_bytes`] and the same on
 //! [`TorqueCommand`]); decoding never fails on content, only on length.
 //!
-//! [`PlantState`] (384 bytes, 8-byte aligned), published by the plant at every tick:
+//! [`PlantState`] (392 bytes, 8-byte aligned), published by the plant at every tick:
 //!
 //! | offset | field | type | unit |
 //! |---|---|---|---|
@@ -22,15 +22,16 @@
 //! | 16 | `t` | f64 | simulated time, s |
 //! | 24 | `arm_id` | u64 | identity of the plant's arm model |
 //! | 32 | `token` | u64 | the run's token |
-//! | 40 | `q` | [f64; 8] | rad (first `joints` entries used) |
-//! | 104 | `qd` | [f64; 8] | rad/s |
-//! | 168 | `qdd` | [f64; 8] | rad/s², under the previous command |
-//! | 232 | `x` | [f64; 6] | m, rad (first `task` entries used) |
-//! | 280 | `xd` | [f64; 6] | m/s, rad/s |
-//! | 328 | `xdd` | [f64; 6] | m/s², rad/s², under the previous command |
-//! | 376 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
-//! | 380 | `joints` | u16 | N |
-//! | 382 | `task` | u16 | D |
+//! | 40 | `ref_tick` | u64 | the reference clock, ticks (paused during a safe stop) |
+//! | 48 | `q` | [f64; 8] | rad (first `joints` entries used) |
+//! | 112 | `qd` | [f64; 8] | rad/s |
+//! | 176 | `qdd` | [f64; 8] | rad/s², under the previous command |
+//! | 240 | `x` | [f64; 6] | m, rad (first `task` entries used) |
+//! | 288 | `xd` | [f64; 6] | m/s, rad/s |
+//! | 336 | `xdd` | [f64; 6] | m/s², rad/s², under the previous command |
+//! | 384 | `flags` | u32 | [`PlantState::SAFE_STOP`], [`PlantState::END`] |
+//! | 388 | `joints` | u16 | N |
+//! | 390 | `task` | u16 | D |
 //!
 //! [`TorqueCommand`] (104 bytes, 8-byte aligned), published by the controller in answer:
 //!
@@ -79,6 +80,10 @@ pub struct PlantState {
     pub arm_id: u64,
     /// The run's token.
     pub token: u64,
+    /// The reference clock the controller samples at, ticks: the plant keeps it, because it
+    /// knows the outages (it stops during a safe stop). A controller that skips states or
+    /// restarts mid-run still samples the reference at the right time.
+    pub ref_tick: u64,
     /// Joint angles, rad.
     pub q: [f64; MAX_JOINTS],
     /// Joint velocities, rad/s.
@@ -145,7 +150,7 @@ impl PlantState {
     pub const END: u32 = 1 << 1;
 
     /// Bytes on a socket.
-    pub const WIRE_BYTES: usize = 384;
+    pub const WIRE_BYTES: usize = 392;
 
     /// The message for measurement `m` at tick `seq` of the arm `arm_id` in the run `token`.
     pub fn new<const N: usize, const D: usize>(
@@ -163,6 +168,7 @@ impl PlantState {
             t: m.t,
             arm_id,
             token,
+            ref_tick: 0,
             q: pack(&m.q),
             qd: pack(&m.qd),
             qdd: pack(&m.qdd),
@@ -281,6 +287,7 @@ impl PlantState {
             self.t.to_bits(),
             self.arm_id,
             self.token,
+            self.ref_tick,
         ] {
             w.put(&v.to_le_bytes());
         }
@@ -293,6 +300,7 @@ impl PlantState {
         w.put(&self.flags.to_le_bytes());
         w.put(&self.joints.to_le_bytes());
         w.put(&self.task.to_le_bytes());
+        debug_assert_eq!(w.at, Self::WIRE_BYTES);
         b
     }
 
@@ -310,6 +318,7 @@ impl PlantState {
             t: r.f64(),
             arm_id: r.u64(),
             token: r.u64(),
+            ref_tick: r.u64(),
             q: r.arr(),
             qd: r.arr(),
             qdd: r.arr(),
@@ -336,6 +345,7 @@ impl TorqueCommand {
         for v in [self.flags, self.error, self.joints, self.reserved] {
             w.put(&v.to_le_bytes());
         }
+        debug_assert_eq!(w.at, Self::WIRE_BYTES);
         b
     }
 

@@ -140,6 +140,7 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     opts: &ControllerOptions,
     out: &Path,
 ) -> Result<ControllerReport, String> {
+    rt::stop_flag();
     let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
     let ports = services.controller_ports_within(Duration::from_secs(5))?;
     let mut ctl =
@@ -255,6 +256,8 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             }
         };
         let t0 = now_ns();
+        // The plant keeps the reference clock (it knows the outages): sample where it says.
+        ctl.set_clock(state.ref_tick);
         let (cmd, out_tick) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
         let dt = now_ns() - t0;
         ports.publish(TorqueCommand::new(

@@ -159,6 +159,10 @@ pub fn run(
         eprintln!("run: removed the resources of {removed} dead iceoryx2 node(s)");
     }
     let _lock = crate::output::OutputLock::acquire(out)?;
+    // A report left by an earlier run in this directory must not pass for this run's.
+    for stale in ["timing.json", "controller.json", "run.json", "summary.json"] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
     let prefix = unique_prefix();
     let token = super::new_run_token();
     let two = rt::cpus() >= 2 && o.pin;

@@ -33,13 +33,15 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 /// The environment variable that carries the run's token to the plant and the controller.
 pub const TOKEN_ENV: &str = "ARMLOOP_RUN_TOKEN";
 
-/// The run's token from [`TOKEN_ENV`] (0 when unset: a plant and a controller started by hand
-/// without it still match each other).
-pub fn run_token_from_env() -> u64 {
-    std::env::var(TOKEN_ENV)
-        .ok()
-        .and_then(|v| u64::from_str_radix(v.trim(), 16).ok())
-        .unwrap_or(0)
+/// The run's token from [`TOKEN_ENV`], hexadecimal (0 when unset: a plant and a controller
+/// started by hand without it still match each other); a value that is not hexadecimal is an
+/// error.
+pub fn run_token_from_env() -> Result<u64, String> {
+    match std::env::var(TOKEN_ENV) {
+        Err(_) => Ok(0),
+        Ok(v) => u64::from_str_radix(v.trim(), 16)
+            .map_err(|e| format!("{TOKEN_ENV}: `{v}` is not a 64-bit hexadecimal token ({e})")),
+    }
 }
 
 /// A fresh token: 64 bits from the kernel's random source, or, failing that, a hash of the

@@ -15,6 +15,7 @@ use crate::report::{LogSink, Row, SafetyReport};
 use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
 use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
+use armloop_controller::ResumeState;
 use armloop_plant::{Status, TickOutput, TickRecord};
 use armloop_shared::msg::PlantState;
 use serde::{Deserialize, Serialize};
@@ -118,11 +119,15 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     opts: &PlantOptions,
     out: &Path,
 ) -> Result<PlantReport, String> {
+    rt::stop_flag();
     let (_node, services, warnings) = super::start("plant", &opts.service, &opts.rt)?;
     let ports = services.plant_ports()?;
 
     let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
     while !services.controller_connected() {
+        if rt::stop_requested() {
+            return Err("interrupted by a signal before a controller connected".into());
+        }
         if now_ns() > connect_deadline {
             return Err(format!(
                 "no controller connected to `{}` within {} s",
@@ -142,13 +147,20 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut sink = LogSink::create(out, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let mut ticks_csv = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
+    let every = sc.log_every.max(1);
     let logger = std::thread::spawn(move || -> Result<LogSink, String> {
         let mut error = None;
         for item in rx {
+            // ticks.csv keeps the rows log.csv keeps (every `log_every`-th), joined by row.
+            let keep = sink.rows() % every == 0;
             let r = sink.push(&Row::of(&item.record)).and_then(|()| {
-                ticks_csv
-                    .serialize(item.timing)
-                    .map_err(std::io::Error::other)
+                if keep {
+                    ticks_csv
+                        .serialize(item.timing)
+                        .map_err(std::io::Error::other)
+                } else {
+                    Ok(())
+                }
             });
             if let Err(e) = r {
                 error.get_or_insert(e);
@@ -172,6 +184,10 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     let period = (sc.dt() * 1e9).round() as u64;
     let deadline = (rtc.deadline * period as f64) as u64;
     let mut guard = crate::sim::guard(sc, arms).map_err(|e| e.to_string())?;
+    // The reference clock: kept here, because the plant knows the outages, and published with
+    // each state; the same clock in f64 gives the reference this log records.
+    let resume = arms::resume(sc).map_err(|e| e.to_string())?;
+    let mut clock = ResumeState::<f64, D>::default();
 
     let mut lateness = Latency::default();
     let mut round_trip = Latency::default();
@@ -216,14 +232,17 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             0
         };
         let published = now_ns();
-        ports.publish(PlantState::new(
-            k,
-            published,
-            arm_id,
-            opts.token,
-            &meas,
-            state_flags,
-        ))?;
+        let mut state = PlantState::new(k, published, arm_id, opts.token, &meas, state_flags);
+        state.ref_tick = clock.clock;
+        ports.publish(state)?;
+        let (reference, _) = resume.reference(
+            &mut clock,
+            &traj,
+            &meas.x,
+            &meas.xd,
+            &meas.xdd,
+            state_flags != 0,
+        );
 
         // Wait for the answer to k until the deadline, measured from the nominal slot (so a late
         // wake-up eats into it, as it would on a real robot); discard and count older answers.
@@ -283,7 +302,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             out: TickOutput {
                 tau,
                 flags,
-                reference: traj.sample(meas.t).x,
+                reference: reference.x,
             },
         };
         let t0 = now_ns();

@@ -395,6 +395,8 @@ impl<T: Real, const N: usize> Safety<T, N> {
                 }
             }
         };
+        // Within the limits before the filter, so that its state stays bounded.
+        let (target, _) = clip(&target, &lim.torque);
         let smoothed = match (&self.lowpass, &s.filtered) {
             (Some(f), Some(y)) => f.step(y, &target),
             _ => target,
