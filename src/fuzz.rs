@@ -123,6 +123,19 @@ fn steps_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const 
     if b.byte() % 2 == 0 {
         cfg.torque_limit = Some(SVector::repeat(T::lit(limit)));
     }
+    // Any configuration, valid or not, is an error or a controller: never a panic.
+    let mut wild = cfg;
+    wild.gains = Gains::uniform(T::lit(b.float()), T::lit(b.float()));
+    wild.jacobian = JacobianModel::Scalar {
+        k: T::lit(b.float()),
+    };
+    wild.law = Law::Paper(PaperLaw {
+        relaxation: T::lit(b.float()),
+    });
+    if b.byte() % 2 == 0 {
+        wild.torque_limit = Some(vector(b));
+    }
+    let _ = Controller::try_new(wild);
     let ctl = Controller::try_new(cfg).expect("fuzzed configs are valid by construction");
     // A short sequence on the same states, so that the layers' memory is exercised too: the
     // rate limit, holds, the reflex, the safe stop after two misses and the re-arm after two

@@ -50,8 +50,9 @@ fn controller<T: armloop_shared::Real>(seed: u64) {
     let allocated = allocated.get();
     let v: Vec<u64> = seen.iter().map(Cell::get).collect();
     println!(
-        "{n} inputs of {} samples: {} with a fallback, {} without, {} singular; safety layer: \
+        "{}: {n} inputs of {} samples: {} with a fallback, {} without, {} singular; safety layer: \
          {} rate-limited, {} rejected, {} held, {} safe stop, {} re-armed; {allocated} allocations",
+        std::any::type_name::<T>(),
         fuzz::STEPS,
         v[0],
         v[7],

@@ -92,6 +92,33 @@ fn both_succeed(plant: Child, controller: Child, limit: Duration) -> (Output, Ou
     (p, c)
 }
 
+/// Waits until `out/log.csv` holds `bytes`, as a sign that the loop runs.
+fn wait_for_log(out: &Path, bytes: u64) {
+    let start = Instant::now();
+    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < bytes {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the run never logged"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The pid of the `role` process (plant or controller) that `armloop run` started on `sc`.
+fn pid_of(role: &str, sc: &Path) -> u32 {
+    let pids = Command::new("pgrep")
+        .args(["-f", &format!("armloop {role} {}", sc.display())])
+        .output()
+        .unwrap();
+    String::from_utf8_lossy(&pids.stdout)
+        .lines()
+        .next()
+        .unwrap_or_else(|| panic!("no {role} process"))
+        .trim()
+        .parse()
+        .unwrap()
+}
+
 /// Sends SIG`name` to `pid` with kill(1).
 fn signal(pid: u32, name: &str) {
     let ok = Command::new("kill")
@@ -609,14 +636,7 @@ fn sigint_mid_run_stops_both_at_a_tick_and_writes_every_report() {
     let out = dir.path().join("out");
     let mut run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     // Wait until the loop is logging, then interrupt the launcher only.
-    let start = Instant::now();
-    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 100_000 {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the run never logged"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_log(&out, 100_000);
     signal(run.id(), "INT");
     let stopped = Instant::now();
     let status = run.wait().unwrap();
@@ -650,25 +670,8 @@ fn a_killed_controller_still_gets_a_run_json_that_says_so() {
     let sc = scenario(dir.path(), 3.0, "");
     let out = dir.path().join("out");
     let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    let start = Instant::now();
-    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 50_000 {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the run never logged"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let pids = std::process::Command::new("pgrep")
-        .args(["-f", &format!("armloop controller {}", sc.display())])
-        .output()
-        .unwrap();
-    let pid: u32 = String::from_utf8_lossy(&pids.stdout)
-        .lines()
-        .next()
-        .expect("the controller's pid")
-        .trim()
-        .parse()
-        .unwrap();
+    wait_for_log(&out, 50_000);
+    let pid = pid_of("controller", &sc);
     signal(pid, "KILL");
     let o = wait_with_timeout(run, Duration::from_secs(30));
     assert!(!o.status.success());
@@ -692,26 +695,9 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
     let sc = scenario(dir.path(), 20.0, "");
     let out = dir.path().join("out");
     let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    let start = Instant::now();
     // 2 500 rows of about 400 bytes: past two flushes.
-    while std::fs::metadata(out.join("log.csv")).map_or(0, |m| m.len()) < 1_000_000 {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the run never logged"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let pids = Command::new("pgrep")
-        .args(["-f", &format!("armloop plant {}", sc.display())])
-        .output()
-        .unwrap();
-    let pid: u32 = String::from_utf8_lossy(&pids.stdout)
-        .lines()
-        .next()
-        .expect("the plant's pid")
-        .trim()
-        .parse()
-        .unwrap();
+    wait_for_log(&out, 1_000_000);
+    let pid = pid_of("plant", &sc);
     signal(pid, "KILL");
     let o = wait_with_timeout(run, Duration::from_secs(30));
     assert!(!o.status.success());

@@ -185,7 +185,26 @@ pub fn run(
         format!("{:?}", o.wait).to_lowercase(),
     ];
     ctl_args.extend(rt_args(o, ctl_cpu));
-    let mut controller = spawn(&ctl_args, token)?;
+    // Whatever fails from here on, run.json says what happened.
+    let fail = |what: String, children: [String; 2]| -> String {
+        let failure = RunFailure {
+            what_happened: what.clone(),
+            children,
+            plant: None,
+            controller: None,
+            interrupted: false,
+        };
+        if let Ok(json) = serde_json::to_string_pretty(&failure) {
+            let _ = std::fs::write(out.join("run.json"), json);
+        }
+        what
+    };
+    let mut controller = spawn(&ctl_args, token).map_err(|e| {
+        fail(
+            format!("the controller did not start: {e}"),
+            ["not started".into(), "not started".into()],
+        )
+    })?;
     let mut plant_args = vec![
         "plant".to_string(),
         sc_path,
@@ -200,7 +219,13 @@ pub fn run(
         Err(e) => {
             let _ = controller.kill();
             let _ = controller.wait();
-            return Err(e);
+            return Err(fail(
+                format!("the plant did not start: {e}"),
+                [
+                    "not started".into(),
+                    "killed: the plant did not start".into(),
+                ],
+            ));
         }
     };
 

@@ -9,7 +9,8 @@
 //!   the controller always drains the subscriber instead of counting wake-ups.
 //!
 //! Trust: each message service allows one publisher, so no third process can publish into a
-//! run; every message carries the run's token (from `ARMLOOP_RUN_TOKEN`, which the launcher
+//! run, and the plant holds to the publisher id of its first command (another is taken only
+//! during a safe stop, when the first is gone); every message carries the run's token (from `ARMLOOP_RUN_TOKEN`, which the launcher
 //! sets for both children and does not put on their command lines), and each side drops and
 //! counts messages without it. The plant applies nothing it has not checked (the safety layer
 //! rejects non-finite and over-limit torques); the controller drops states whose sequence goes

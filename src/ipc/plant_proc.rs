@@ -197,6 +197,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut counts = Counts::default();
     let mut miss_ticks = Vec::with_capacity(1000);
     let mut miss_run = 0u64;
+    let mut publisher = None;
     let mut status = Status::Ok;
 
     // Counted from the end of tick 0: the first publish and receive set up iceoryx2's
@@ -255,10 +256,16 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
                 .map_err(|e| format!("receive: {e}"))?
             {
                 // Only this run's controller, for this arm: anything else is counted apart and
-                // never applied.
-                if c.token != opts.token || c.arm_id != arm_id || c.seq > k {
+                // never applied. The plant holds to the publisher (iceoryx2's id) it took the
+                // first command from, and takes another only while the safe stop holds the
+                // arm (the first one is gone: a restarted controller).
+                let id = c.header().publisher_id();
+                let known = publisher.is_none_or(|p| p == id);
+                let ours = c.token == opts.token && c.arm_id == arm_id && c.seq <= k;
+                if !ours || (!known && !guard.safe_stop()) {
                     counts.foreign += 1;
                 } else if c.seq == k {
+                    publisher = Some(id);
                     answer = Some((*c, now_ns()));
                 } else {
                     counts.late_arrivals += 1;
