@@ -9,13 +9,28 @@
 //! start-up, never from the system heap. This is for the one allocation left on the loop path,
 //! which is iceoryx2 0.10's: `Publisher::loan_uninit` creates an `Rc` per sample. Blocks go
 //! back to the pool from whichever thread frees them.
+//!
+//! # Soundness of the pool
+//!
+//! The free list is a Treiber stack. Pushes may come from any thread; a pop is ABA-safe only
+//! while no other thread pops at the same time (between a popper's load of the head and its
+//! compare-exchange, another popper could take the head and a pusher give it back with a
+//! different successor). So the pool has one owner at a time, by construction: [`use_pool`]
+//! takes the pool for the calling thread with a compare-exchange on an owner word, refuses
+//! ([`PoolBusy`]) while another thread holds it, and only the owner pops. A thread gives the
+//! pool back with `use_pool(false)`; a thread that exits holding it keeps it (no other thread
+//! can pop again in that process, which is safe).
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::{Cell, UnsafeCell};
 use std::sync::atomic::{AtomicBool, AtomicPtr, AtomicU64, Ordering};
 
+static NEXT_THREAD: AtomicU64 = AtomicU64::new(1);
+
 thread_local! {
+    /// This thread's id for the pool's owner word (never 0), drawn on first use.
+    static THREAD_ID: Cell<u64> = const { Cell::new(0) };
     static SYSTEM_ALLOCS: Cell<u64> = const { Cell::new(0) };
     static POOL_ALLOCS: Cell<u64> = const { Cell::new(0) };
     static POOL_ON: Cell<bool> = const { Cell::new(false) };
@@ -33,6 +48,8 @@ struct Pool {
     head: AtomicPtr<u8>,
     ready: AtomicBool,
     exhausted: AtomicU64,
+    /// The thread that may pop (0: none).
+    owner: AtomicU64,
 }
 
 // SAFETY: the blocks are only reached through the free list, whose head is atomic; a block is
@@ -44,6 +61,7 @@ static POOL: Pool = Pool {
     head: AtomicPtr::new(std::ptr::null_mut()),
     ready: AtomicBool::new(false),
     exhausted: AtomicU64::new(0),
+    owner: AtomicU64::new(0),
 };
 
 impl Pool {
@@ -83,8 +101,8 @@ impl Pool {
         }
     }
 
-    /// Pops a block. Only threads with the pool switched on pop, and the loop processes switch
-    /// it on for one thread each, so a block cannot be popped and pushed back between this
+    /// Pops a block. Only the owner pops (`POOL_ON` is set only on the thread that holds the
+    /// owner word), so no block can be popped by another thread and pushed back between this
     /// thread's load and its compare-exchange (no ABA).
     fn pop(&self) -> Option<*mut u8> {
         let mut head = self.head.load(Ordering::Acquire);
@@ -179,11 +197,56 @@ pub fn pool_exhausted() -> u64 {
     POOL.exhausted.load(Ordering::Relaxed)
 }
 
-/// Serves the calling thread's small allocations from the start-up pool (threaded on first
-/// use, so call this at start-up). Enable it on one thread per process.
-pub fn use_pool(on: bool) {
-    if on {
-        POOL.init();
+/// The pool is held by another thread.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PoolBusy;
+
+impl std::fmt::Display for PoolBusy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("the allocator pool is held by another thread")
     }
-    POOL_ON.with(|p| p.set(on));
+}
+
+impl std::error::Error for PoolBusy {}
+
+fn thread_id() -> u64 {
+    THREAD_ID.with(|id| {
+        if id.get() == 0 {
+            id.set(NEXT_THREAD.fetch_add(1, Ordering::Relaxed));
+        }
+        id.get()
+    })
+}
+
+/// Serves the calling thread's small allocations from the start-up pool (threaded on first
+/// use, so call this at start-up), or stops doing so and gives the pool back.
+///
+/// # Errors
+/// [`PoolBusy`] when another thread holds the pool: one thread at a time, so that the pool's
+/// lock-free free list has a single popper (see the module's "Soundness").
+pub fn use_pool(on: bool) -> Result<(), PoolBusy> {
+    let me = thread_id();
+    if on {
+        match POOL
+            .owner
+            .compare_exchange(0, me, Ordering::AcqRel, Ordering::Acquire)
+        {
+            Ok(_) => {}
+            Err(holder) if holder == me => {}
+            Err(_) => return Err(PoolBusy),
+        }
+        POOL.init();
+        POOL_ON.with(|p| p.set(true));
+    } else {
+        POOL_ON.with(|p| p.set(false));
+        let _ = POOL
+            .owner
+            .compare_exchange(me, 0, Ordering::AcqRel, Ordering::Acquire);
+    }
+    Ok(())
+}
+
+/// Whether the calling thread holds the pool.
+pub fn holds_pool() -> bool {
+    POOL.owner.load(Ordering::Acquire) == thread_id()
 }

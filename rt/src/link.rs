@@ -1,0 +1,74 @@
+//! The two sides of the exchange, as traits a transport implements, and the clock the loops
+//! run on.
+//!
+//! A transport carries [`PlantState`] from the plant to the controller and [`TorqueCommand`]
+//! back. It does not judge what it carries: the loops check the token, the arm, the sequence
+//! and the sender. Implementations: iceoryx2 shared memory and UDP in the `armloop` binary
+//! (`src/ipc/`), and [`crate::testing::ScriptedLink`], an in-process transport on a virtual
+//! clock for deterministic tests of the loop's policy. The same tests run on every
+//! implementation (`tests/ipc.rs` for the real ones).
+use armloop_shared::msg::{PlantState, TorqueCommand};
+
+/// A transport's error, as one line for the report.
+pub type LinkError = String;
+
+/// A command as it arrived, with the identity of its sender.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Incoming {
+    /// The command.
+    pub command: TorqueCommand,
+    /// Who sent it, as the transport knows it (iceoryx2's publisher id, a socket's peer
+    /// address): the plant holds to the first sender of the run, and takes another only while
+    /// its safe stop holds the arm.
+    pub sender: u128,
+}
+
+/// The plant's side: publish a state, receive commands. Neither call may block or allocate
+/// on the system heap after start-up.
+pub trait PlantLink {
+    /// Sends one state.
+    fn publish(&mut self, state: &PlantState) -> Result<(), LinkError>;
+    /// The next command waiting, if any.
+    fn receive(&mut self) -> Result<Option<Incoming>, LinkError>;
+}
+
+/// The controller's side: receive states, publish commands.
+pub trait ControllerLink {
+    /// The next state waiting, if any.
+    fn receive(&mut self) -> Result<Option<PlantState>, LinkError>;
+    /// Sends one command.
+    fn publish(&mut self, command: &TorqueCommand) -> Result<(), LinkError>;
+    /// Blocks until a state may be waiting or `timeout_ns` passed (the `event` wait: an
+    /// iceoryx2 event, a blocking socket read). The default returns at once (polling).
+    fn block(&mut self, timeout_ns: u64) -> Result<(), LinkError> {
+        let _ = timeout_ns;
+        Ok(())
+    }
+}
+
+/// The clock a loop runs on: CLOCK_MONOTONIC in a process, virtual in the tests.
+pub trait Clock {
+    /// Now, ns.
+    fn now(&mut self) -> u64;
+    /// Sleeps until `t_ns` (absolute).
+    fn sleep_until(&mut self, t_ns: u64);
+    /// One turn of a busy-wait.
+    fn relax(&mut self) {
+        std::hint::spin_loop();
+    }
+}
+
+/// CLOCK_MONOTONIC, with absolute `clock_nanosleep`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Monotonic;
+
+impl Clock for Monotonic {
+    #[inline]
+    fn now(&mut self) -> u64 {
+        crate::os::now_ns()
+    }
+    #[inline]
+    fn sleep_until(&mut self, t_ns: u64) {
+        crate::os::sleep_until(t_ns)
+    }
+}

@@ -1,0 +1,167 @@
+//! Deterministic loops without real time: a virtual clock and an in-process transport whose
+//! controller answers by script (on time, late, never, from a stranger). The plant loop's
+//! policy (deadline, hold, safe stop, re-arm, who may command) is tested on them in
+//! `rt/tests/policy.rs`, tick for tick.
+use crate::link::{Clock, ControllerLink, Incoming, LinkError, PlantLink};
+use armloop_shared::msg::{PlantState, TorqueCommand};
+use std::cell::Cell;
+use std::rc::Rc;
+
+/// A clock that moves only when the loop sleeps or spins.
+pub struct VirtualClock {
+    now: Rc<Cell<u64>>,
+    /// How far one turn of a busy-wait moves the clock, ns.
+    pub quantum_ns: u64,
+    sleeps: u64,
+    lateness: Box<dyn FnMut(u64) -> u64>,
+}
+
+impl VirtualClock {
+    /// A clock at `start_ns` whose sleeps wake on time.
+    pub fn new(start_ns: u64) -> Self {
+        Self {
+            now: Rc::new(Cell::new(start_ns)),
+            quantum_ns: 1_000,
+            sleeps: 0,
+            lateness: Box::new(|_| 0),
+        }
+    }
+
+    /// The n-th sleep (from 0) wakes `lateness(n)` ns late.
+    pub fn with_lateness(mut self, lateness: impl FnMut(u64) -> u64 + 'static) -> Self {
+        self.lateness = Box::new(lateness);
+        self
+    }
+
+    /// A handle on the time, for a transport that schedules arrivals.
+    pub fn handle(&self) -> Rc<Cell<u64>> {
+        Rc::clone(&self.now)
+    }
+}
+
+impl Clock for VirtualClock {
+    fn now(&mut self) -> u64 {
+        self.now.get()
+    }
+    fn sleep_until(&mut self, t_ns: u64) {
+        let late = (self.lateness)(self.sleeps);
+        self.sleeps += 1;
+        self.now.set(self.now.get().max(t_ns) + late);
+    }
+    fn relax(&mut self) {
+        self.now.set(self.now.get() + self.quantum_ns);
+    }
+}
+
+/// What the scripted controller does with one state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reply {
+    /// Answers with this command after this many ns.
+    After(u64, TorqueCommand),
+    /// Sends this command after this many ns from another sender (id 2; the run's is 1).
+    Stranger(u64, TorqueCommand),
+    /// Does not answer.
+    Never,
+}
+
+/// The plant's side of an in-process transport whose other end is a script.
+pub struct ScriptedLink {
+    now: Rc<Cell<u64>>,
+    script: Box<dyn FnMut(&PlantState) -> Reply>,
+    pending: heapless::Deque<(u64, Incoming), 64>,
+    /// States published.
+    pub published: u64,
+    /// The last state published.
+    pub last: Option<PlantState>,
+}
+
+impl ScriptedLink {
+    /// A link on `clock`'s time whose controller answers each state by `script`.
+    pub fn new(clock: &VirtualClock, script: impl FnMut(&PlantState) -> Reply + 'static) -> Self {
+        Self {
+            now: clock.handle(),
+            script: Box::new(script),
+            pending: heapless::Deque::new(),
+            published: 0,
+            last: None,
+        }
+    }
+}
+
+impl PlantLink for ScriptedLink {
+    fn publish(&mut self, state: &PlantState) -> Result<(), LinkError> {
+        self.published += 1;
+        self.last = Some(*state);
+        let now = self.now.get();
+        let (at, sender, command) = match (self.script)(state) {
+            Reply::Never => return Ok(()),
+            Reply::After(d, c) => (now + d, 1, c),
+            Reply::Stranger(d, c) => (now + d, 2, c),
+        };
+        self.pending
+            .push_back((at, Incoming { command, sender }))
+            .map_err(|_| "scripted link: more than 64 commands in flight".to_string())
+    }
+
+    fn receive(&mut self) -> Result<Option<Incoming>, LinkError> {
+        let now = self.now.get();
+        // Arrivals in time order (the script may schedule a later one first).
+        let mut first: Option<(usize, u64)> = None;
+        for (i, (at, _)) in self.pending.iter().enumerate() {
+            if *at <= now && first.is_none_or(|(_, t)| *at < t) {
+                first = Some((i, *at));
+            }
+        }
+        let Some((i, _)) = first else {
+            return Ok(None);
+        };
+        // Rotate the chosen one to the front and take it (order of the rest kept).
+        let mut taken = None;
+        for j in 0..self.pending.len() {
+            let item = self.pending.pop_front().expect("len checked");
+            if j == i {
+                taken = Some(item.1);
+            } else {
+                let _ = self.pending.push_back(item);
+            }
+        }
+        Ok(taken)
+    }
+}
+
+/// The controller's side of an in-process transport fed by a script of states.
+pub struct ScriptedPlant {
+    now: Rc<Cell<u64>>,
+    states: heapless::Deque<(u64, PlantState), 64>,
+    /// Commands the controller sent.
+    pub commands: heapless::Vec<TorqueCommand, 1024>,
+}
+
+impl ScriptedPlant {
+    /// A plant side on `clock`'s time that delivers `states` at their times (ns).
+    pub fn new(clock: &VirtualClock, states: &[(u64, PlantState)]) -> Self {
+        let mut q = heapless::Deque::new();
+        for s in states {
+            let _ = q.push_back(*s);
+        }
+        Self {
+            now: clock.handle(),
+            states: q,
+            commands: heapless::Vec::new(),
+        }
+    }
+}
+
+impl ControllerLink for ScriptedPlant {
+    fn receive(&mut self) -> Result<Option<PlantState>, LinkError> {
+        match self.states.front() {
+            Some((at, _)) if *at <= self.now.get() => Ok(self.states.pop_front().map(|s| s.1)),
+            _ => Ok(None),
+        }
+    }
+    fn publish(&mut self, command: &TorqueCommand) -> Result<(), LinkError> {
+        self.commands
+            .push(*command)
+            .map_err(|_| "scripted plant: more than 1024 commands".to_string())
+    }
+}
