@@ -4,7 +4,6 @@
 //! simulation, reports, and the paper's case table. See README for the architecture.
 #![deny(missing_docs)]
 
-pub mod alloc_count;
 pub mod arms;
 pub mod fuzz;
 pub mod golden;
@@ -12,9 +11,7 @@ pub mod ipc;
 pub mod output;
 pub mod paper_cases;
 pub mod report;
-pub mod rt;
 pub mod scenario;
 pub mod sim;
-pub mod timing;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -1,13 +1,13 @@
 //! The `armloop` command line.
-use armloop::ipc::controller_proc::{self, ControllerOptions, WaitStrategy};
+use armloop::ipc::controller_proc::{self, ControllerOptions, Wait};
 use armloop::ipc::launcher::{self, RunOptions};
 use armloop::ipc::plant_proc::{self, PlantOptions};
-use armloop::rt::RtOptions;
 use armloop::{paper_cases, report, sim, Scenario};
+use armloop_rt::os::RtOptions;
 use clap::{Args, Parser, Subcommand};
 
 #[global_allocator]
-static ALLOCATOR: armloop::alloc_count::Counting = armloop::alloc_count::Counting;
+static ALLOCATOR: armloop_rt::alloc_count::Counting = armloop_rt::alloc_count::Counting;
 
 /// Real-time settings of a loop process.
 #[derive(Args, Clone, Debug)]
@@ -24,6 +24,9 @@ struct RtArgs {
     /// Fail, instead of warning, when a real-time setting is not permitted.
     #[arg(long)]
     strict: bool,
+    /// Keep the kernel's default timer slack (50 µs) instead of 1 ns.
+    #[arg(long)]
+    default_slack: bool,
 }
 
 impl RtArgs {
@@ -33,6 +36,7 @@ impl RtArgs {
             mlockall: self.mlockall,
             cpu: self.cpu,
             strict: self.strict,
+            timer_slack_ns: (!self.default_slack).then_some(1),
         }
     }
 }
@@ -71,8 +75,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Controller wait strategy.
-        #[arg(long, value_enum, default_value_t = WaitStrategy::Hybrid)]
-        wait: WaitStrategy,
+        #[arg(long, default_value = "hybrid")]
+        wait: Wait,
         /// SCHED_FIFO priority for both loops.
         #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
         fifo: Option<i32>,
@@ -85,9 +89,12 @@ enum Command {
         /// Fail, instead of warning, when a real-time setting is not permitted.
         #[arg(long)]
         strict: bool,
-        /// Do not measure the kernel's floor beside the loop.
+        /// Do not measure the kernel's floor before the loop.
         #[arg(long)]
         no_floor: bool,
+        /// Keep the kernel's default timer slack (50 µs) in both loops and the floor.
+        #[arg(long)]
+        default_slack: bool,
     },
     /// The plant process (started by `run`).
     Plant {
@@ -116,10 +123,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Wait strategy.
-        #[arg(long, value_enum, default_value_t = WaitStrategy::Hybrid)]
-        wait: WaitStrategy,
-        /// Hybrid: wake this many µs before the expected sample (at most 1 s).
-        #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+        #[arg(long, default_value = "hybrid")]
+        wait: Wait,
+        /// Hybrid: wake at least this many µs before the expected sample (the guard adapts
+        /// above it to the wake-ups' 99th percentile, up to half a period; at most 1 s).
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
         guard_us: u64,
         /// Exit when no state arrives for this many seconds (0 < s <= 3600).
         #[arg(long, default_value_t = 1.0, value_parser = seconds, allow_negative_numbers = true)]
@@ -347,6 +355,7 @@ fn main() -> ExitCode {
             no_pin,
             strict,
             no_floor,
+            default_slack,
         } => {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
@@ -359,6 +368,7 @@ fn main() -> ExitCode {
                 pin: !no_pin,
                 strict,
                 floor: !no_floor,
+                default_slack,
             };
             match launcher::run(&scenario, &sc, &opts, &out) {
                 Ok(r) => {
@@ -462,7 +472,7 @@ fn main() -> ExitCode {
             seconds,
             threshold_us,
             rt,
-        } => match launcher::floor(
+        } => match armloop_rt::floor::floor(
             period_us * 1000,
             seconds,
             threshold_us * 1000,
@@ -474,8 +484,8 @@ fn main() -> ExitCode {
                 }
                 let p = &f.lateness;
                 println!(
-                    "floor at {:.0} µs for {seconds} s: {} wake-ups; lateness µs p50 {:.1} p90 {:.1} p99 {:.1} p99.9 {:.1} p99.99 {:.1} max {:.1}; {:.4} % over {} µs, {:.4} % over 1 ms",
-                    f.period_us, f.wakeups, p.p50, p.p90, p.p99, p.p99_9, p.p99_99, p.max,
+                    "floor at {:.0} µs for {seconds} s ({}): {} wake-ups; lateness µs p50 {:.1} p90 {:.1} p99 {:.1} p99.9 {:.1} p99.99 {:.1} max {:.1}; {:.4} % over {} µs, {:.4} % over 1 ms",
+                    f.period_us, f.settings, f.wakeups, p.p50, p.p90, p.p99, p.p99_9, p.p99_99, p.max,
                     100.0 * f.over_threshold, threshold_us, 100.0 * f.over_1ms
                 );
                 ExitCode::SUCCESS
@@ -555,15 +565,15 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
         .map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut io_error = None;
     // SIGINT or SIGTERM: stop after the tick, and write what ran.
-    armloop::rt::stop_flag();
+    armloop_rt::os::stop_flag();
     let (status, safety) = sim::simulate_each(sc, &mut |r| {
         if let Err(e) = sink.push(r) {
             io_error.get_or_insert(e);
         }
-        !armloop::rt::stop_requested()
+        !armloop_rt::os::stop_requested()
     })
     .map_err(|e| e.to_string())?;
-    if armloop::rt::stop_requested() {
+    if armloop_rt::os::stop_requested() {
         sink.interrupted(format!(
             "by a signal after t = {:.3} s",
             sink.rows() as f64 * sc.dt()
@@ -586,7 +596,7 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
         n.rms_last_second,
         s.max_abs_tau,
     );
-    if let Some(kib) = armloop::rt::peak_rss_kib() {
+    if let Some(kib) = armloop_rt::os::peak_rss_kib() {
         println!("  peak resident memory {kib} KiB");
     }
     println!(

@@ -1,9 +1,9 @@
 //! No heap allocation on the control path: 10⁴ controller steps (each law, f32 and f64) and
 //! 10⁴ plant steps under a counting global allocator, on the paper's arm and on the Panda.
-use armloop::alloc_count::{this_thread as allocations, Counting};
 use armloop::arms::{dispatch, ArmModel, Arms, Visit};
 use armloop::scenario::{LawKind, Precision};
 use armloop::Scenario;
+use armloop_rt::alloc_count::{this_thread as allocations, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -95,15 +95,15 @@ fn panda_control_path_does_not_allocate() {
 
 #[test]
 fn the_pool_serves_small_allocations_and_takes_them_back() {
-    use armloop::alloc_count::{pool_allocations, use_pool};
+    use armloop_rt::alloc_count::{pool_allocations, use_pool};
     let (heap0, pool0) = (allocations(), pool_allocations());
-    use_pool(true);
+    use_pool(true).unwrap();
     let small: Vec<Box<[u8; 64]>> = (0..100).map(|i| Box::new([i as u8; 64])).collect();
     let mut grown: Vec<u8> = Vec::with_capacity(16);
     grown.extend_from_slice(&[7; 16]);
     grown.reserve(4096); // past a block: realloc moves it out of the pool, contents kept
     let big = vec![0u8; 4096]; // larger than a block: the system heap
-    use_pool(false);
+    use_pool(false).unwrap();
     assert_eq!(
         pool_allocations() - pool0,
         101,
@@ -120,9 +120,9 @@ fn the_pool_serves_small_allocations_and_takes_them_back() {
     drop(small);
     // The blocks went back: a second round is served again without touching the heap.
     let heap1 = allocations();
-    use_pool(true);
+    use_pool(true).unwrap();
     let again: Vec<Box<u64>> = (0..50).map(Box::new).collect();
-    use_pool(false);
+    use_pool(false).unwrap();
     assert_eq!(allocations() - heap1, 1, "only the Vec of boxes itself");
     assert_eq!(again.iter().map(|b| **b).sum::<u64>(), 1225);
 }

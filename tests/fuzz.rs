@@ -1,9 +1,9 @@
 //! The bounded fuzz run of CI: the targets of `armloop::fuzz` on seeded random inputs, under a
 //! counting allocator. 10⁶ controller inputs per precision by default; set
 //! `ARMLOOP_FUZZ_INPUTS` to run more (README: "Fuzzing").
-use armloop::alloc_count::{this_thread as allocations, Counting};
 use armloop::fuzz::{self, Inputs};
 use armloop_controller::Flags;
+use armloop_rt::alloc_count::{this_thread as allocations, Counting};
 use std::cell::Cell;
 
 #[global_allocator]

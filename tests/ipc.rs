@@ -209,8 +209,20 @@ fn both_processes_log_every_tick_without_allocating() {
         );
     }
     assert_eq!(c["exit"], "plant ended the run");
+    // The plant's loop thread blocks once a tick, in its sleep, and nowhere else (no write,
+    // no futex, no notification: the controller does not listen with the hybrid wait), and
+    // runs with the settings it reports: timer slack 1 ns, read back from the kernel.
+    let voluntary = t["switches_per_tick"][0].as_f64().unwrap();
+    assert!(
+        voluntary <= 1.0,
+        "{voluntary} voluntary switches a tick: {t}"
+    );
+    assert_eq!(t["timer_slack_ns"], 1);
     let r = json(&out.join("run.json"));
     assert!(r["floor"]["wakeups"].as_u64().unwrap() > 1000);
+    // The floor ran under the loops' own settings, one sleeper per loop CPU.
+    assert_eq!(r["floor"]["timer_slack_ns"], 1);
+    assert_eq!(r["floor"]["per_thread"].as_array().unwrap().len(), 2);
     assert!(r["miss_ratio_to_floor"].is_number());
 }
 
@@ -544,10 +556,10 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
     }
     let mut refused = 0;
     for _ in 0..50 {
-        let fake_controller = services.controller_ports();
+        let fake_controller = services.controller_ports(true);
         let fake_plant = services.plant_ports();
         refused += u32::from(fake_controller.is_err()) + u32::from(fake_plant.is_err());
-        if let Ok(p) = fake_controller {
+        if let Ok(mut p) = fake_controller {
             // Had it connected, this is what it would have sent.
             let cmd = armloop_shared::msg::TorqueCommand::new(
                 0,
@@ -558,7 +570,7 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
                 0,
                 0,
             );
-            let _ = p.publish(cmd);
+            let _ = armloop_rt::link::ControllerLink::publish(&mut p, &cmd);
         }
         std::thread::sleep(Duration::from_millis(10));
     }

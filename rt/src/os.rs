@@ -208,7 +208,10 @@ pub fn helper_thread(loop_cpu: Option<usize>) -> Vec<String> {
         libc::sched_setscheduler(0, libc::SCHED_OTHER, &param)
     };
     if r != 0 {
-        warnings.push(format!("helper SCHED_OTHER: {}", io::Error::last_os_error()));
+        warnings.push(format!(
+            "helper SCHED_OTHER: {}",
+            io::Error::last_os_error()
+        ));
     }
     // SAFETY: gettid has no arguments; setpriority takes integers. On Linux PRIO_PROCESS with
     // a thread id sets that thread's nice value.

@@ -139,9 +139,17 @@ mod tests {
                 tx.push(k);
             }
             done.store(true, Ordering::Release);
-            (writer.join().unwrap(), stalled_pushed, tx.pushed(), tx.dropped())
+            (
+                writer.join().unwrap(),
+                stalled_pushed,
+                tx.pushed(),
+                tx.dropped(),
+            )
         });
-        assert_eq!(stalled_pushed, 63, "a stalled writer: the ring's capacity went in");
+        assert_eq!(
+            stalled_pushed, 63,
+            "a stalled writer: the ring's capacity went in"
+        );
         assert_eq!(pushed + dropped, offered);
         assert!(dropped >= 1000 - 63);
         assert_eq!(got.len() as u64, pushed);

@@ -38,7 +38,12 @@ impl GuardConfig {
     ///
     /// # Errors
     /// When `min_ns > max_ns` or `quantile` is not in [0.5, 1].
-    pub fn new(min_ns: u64, max_ns: u64, margin_ns: u64, quantile: f64) -> Result<Self, GuardError> {
+    pub fn new(
+        min_ns: u64,
+        max_ns: u64,
+        margin_ns: u64,
+        quantile: f64,
+    ) -> Result<Self, GuardError> {
         if min_ns > max_ns {
             return Err(GuardError("guard: min above max"));
         }

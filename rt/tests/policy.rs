@@ -129,7 +129,12 @@ fn a_late_wake_up_is_absorbed_by_the_guard_and_a_later_one_skips_slots() {
     let clock = VirtualClock::new(0).with_lateness(|n| if n == 300 { 2_500_000 } else { 30_000 });
     let (log, s, _) = run(500, clock, |st| Reply::After(20_000, command(st, 1.0)));
     let late: Vec<_> = log.iter().filter(|r| r.timing.send_late_ns > 0).collect();
-    assert_eq!(late.len(), 1, "{:?}", late.iter().map(|r| r.k).collect::<Vec<_>>());
+    assert_eq!(
+        late.len(),
+        1,
+        "{:?}",
+        late.iter().map(|r| r.k).collect::<Vec<_>>()
+    );
     assert_eq!(s.stats.counts.skipped_slots, 2);
     assert!(log.iter().all(|r| r.timing.wake_late_ns >= 30_000));
 }
@@ -146,7 +151,10 @@ fn a_miss_holds_the_torque_and_a_late_answer_is_counted_not_applied() {
     assert_eq!(c.misses, 6);
     assert_eq!(c.longest_miss_run, 5);
     assert_eq!(c.late_arrivals, 1);
-    assert_eq!(s.stats.miss_ticks.as_slice(), &[100, 200, 201, 202, 203, 204]);
+    assert_eq!(
+        s.stats.miss_ticks.as_slice(),
+        &[100, 200, 201, 202, 203, 204]
+    );
     // Held: the torque of tick 99 at 100, of 199 through 200–204; the late 5 N·m never.
     assert_eq!(log[100].tau, log[99].tau);
     assert!(has(&log[100], Flags::HELD));
@@ -277,12 +285,21 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
         assert_eq!(end, ControllerEnd::PlantEnded);
         let seqs: Vec<u64> = link.commands.iter().map(|c| c.seq).collect();
         assert_eq!(seqs, [0, 1, 3]);
-        assert!(link.commands.iter().all(|c| c.token == TOKEN && c.arm_id == ARM));
+        assert!(link
+            .commands
+            .iter()
+            .all(|c| c.token == TOKEN && c.arm_id == ARM));
         assert_eq!((s.refused.foreign, s.refused.stale, s.skipped), (1, 1, 1));
         // The second pass finds no states: the plant is gone.
         link = ScriptedPlant::new(&clock, &[]);
         let mut s = cfg.state();
-        let end = cfg.run(&mut s, &mut link, &mut clock, |st| Ok(command(st, 0.0)), &|| false);
+        let end = cfg.run(
+            &mut s,
+            &mut link,
+            &mut clock,
+            |st| Ok(command(st, 0.0)),
+            &|| false,
+        );
         assert_eq!(end, ControllerEnd::PlantGone(None));
         let now = clock_now(&mut clock);
         link = ScriptedPlant::new(&clock, &states.map(|(t, s)| (t + now, s)));

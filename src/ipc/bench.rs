@@ -6,12 +6,12 @@
 //! socket rows send the same 128-byte state and 40-byte command between a periodic sender (the
 //! plant's role, same clock and deadline) and an echo process that decodes the state, runs the
 //! same controller step and answers; the sender blocks in `recv` with the deadline as timeout.
-use super::controller_proc::WaitStrategy;
+use super::controller_proc::Wait;
 use super::launcher::{self, RunOptions};
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
-use crate::timing::{Latency, Percentiles};
+use armloop_rt::os::{self as rt, now_ns, sleep_until, RtOptions};
+use armloop_rt::timing::{Latency, Percentiles};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use serde::{Deserialize, Serialize};
 use std::net::UdpSocket;
@@ -355,11 +355,7 @@ pub fn bench_ipc(
         .map_err(|e| e.to_string())?;
     let _ = sc_path;
     let mut rows = Vec::new();
-    for wait in [
-        WaitStrategy::Poll,
-        WaitStrategy::Hybrid,
-        WaitStrategy::Event,
-    ] {
+    for wait in [Wait::Poll, Wait::Hybrid, Wait::Event] {
         let opts = RunOptions {
             wait,
             fifo_priority: None,
@@ -367,6 +363,7 @@ pub fn bench_ipc(
             pin: true,
             strict: false,
             floor: false,
+            default_slack: false,
         };
         let r = launcher::run(
             &tmp,
@@ -460,12 +457,13 @@ pub fn bench_rate(sc: &Scenario, seconds: f64, out: &Path) -> Result<Vec<RateRow
         std::fs::write(&path, toml::to_string(&s).map_err(|e| e.to_string())?)
             .map_err(|e| e.to_string())?;
         let opts = RunOptions {
-            wait: WaitStrategy::Poll,
+            wait: Wait::Poll,
             fifo_priority: None,
             mlockall: false,
             pin: true,
             strict: false,
             floor: true,
+            default_slack: false,
         };
         let r = launcher::run(&path, &s, &opts, &dir)?;
         let floor_rate = r.floor.as_ref().map_or(0.0, |f| f.over_threshold);

@@ -1,35 +1,20 @@
-//! The controller process: waits for each state, runs the `no_std` controller on it and
-//! publishes the torque.
-//!
-//! Wait strategies:
-//! - `event`: block on the plant's iceoryx2 wake-up event (a syscall and a context switch per
-//!   sample), then drain the subscriber;
-//! - `poll`: busy-poll the subscriber (lowest latency, one core at 100 %);
-//! - `hybrid`: sleep (absolute, CLOCK_MONOTONIC) until `guard` before the next expected sample,
-//!   widened by the recent peak of the thread's own oversleep, then busy-poll: polling latency
-//!   at a fraction of the CPU.
-use crate::alloc_count;
+//! The controller process: the scenario's `no_std` controller driven by the loop engine
+//! (`armloop_rt::controller_loop`: the wait strategies, the run's states in order, the newest
+//! one) over iceoryx2; this file is the wiring and the report.
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::{Precision, Scenario};
-use crate::timing::{Latency, Percentiles};
+use armloop_rt::alloc_count;
+use armloop_rt::controller_loop::{ControllerEnd, ControllerLoopConfig};
+pub use armloop_rt::controller_loop::{Refused, Wait};
+use armloop_rt::link::{ControllerLink, Monotonic};
+use armloop_rt::os::{self as rt, RtOptions};
+use armloop_rt::timing::Percentiles;
+use armloop_rt::wait::GuardConfig;
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use armloop_shared::Real;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Duration;
-
-/// How the controller waits for the next state.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum WaitStrategy {
-    /// Block on the iceoryx2 event.
-    Event,
-    /// Busy-poll the subscriber.
-    Poll,
-    /// Sleep until just before the expected sample, then poll.
-    Hybrid,
-}
 
 /// Settings of the controller process.
 #[derive(Clone, Debug)]
@@ -37,8 +22,8 @@ pub struct ControllerOptions {
     /// Service prefix of the run.
     pub service: String,
     /// Wait strategy.
-    pub wait: WaitStrategy,
-    /// Hybrid: wake this long before the expected sample, µs.
+    pub wait: Wait,
+    /// Hybrid: the smallest guard before the expected sample, µs (it adapts above).
     pub guard_us: u64,
     /// Give up when no state arrives for this long, s.
     pub plant_timeout: f64,
@@ -48,45 +33,15 @@ pub struct ControllerOptions {
     pub token: u64,
 }
 
-/// States the controller dropped.
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
-pub struct Refused {
-    /// Without the run's token.
-    pub foreign: u64,
-    /// With a sequence number not after the last one taken.
-    pub stale: u64,
-    /// With a sequence number further ahead than a live plant can be.
-    pub jumped: u64,
-}
-
-impl Refused {
-    /// Whether the controller takes state `s`: it carries the run's `token`, and its
-    /// sequence comes after `last` (the last state taken) by at most `max_jump` + 1. The first
-    /// state may have any sequence (a restarted controller joins mid-run). A refusal is
-    /// counted.
-    pub fn accept(&mut self, s: &PlantState, token: u64, last: Option<u64>, max_jump: u64) -> bool {
-        if s.token != token {
-            self.foreign += 1;
-            false
-        } else if last.is_some_and(|l| s.seq <= l) {
-            self.stale += 1;
-            false
-        } else if last.is_some_and(|l| s.seq > l.saturating_add(1).saturating_add(max_jump)) {
-            self.jumped += 1;
-            false
-        } else {
-            true
-        }
-    }
-}
-
 /// What `controller.json` holds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ControllerReport {
     /// Why the process stopped.
     pub exit: String,
     /// Wait strategy.
-    pub wait: WaitStrategy,
+    pub wait: Wait,
+    /// The real-time settings of the loop thread, as applied.
+    pub settings: String,
     /// Steps run.
     pub steps: u64,
     /// States skipped because a newer one was already waiting.
@@ -97,6 +52,10 @@ pub struct ControllerReport {
     pub compute: Percentiles,
     /// Sample published → controller saw it.
     pub pickup: Percentiles,
+    /// The hybrid sleep's wake-up lateness.
+    pub wake: Percentiles,
+    /// CPU time of the process per second of run.
+    pub cpu_share: f64,
     /// CPU time of the controller process, s (user, system).
     pub cpu_s: [f64; 2],
     /// Calls into the system heap on the loop thread after the first step.
@@ -134,182 +93,99 @@ pub fn run(
     arms::dispatch(sc, Run(opts, out)).map_err(|e| e.to_string())?
 }
 
-fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+/// The controller loop's configuration for `sc`.
+pub fn loop_config<A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
     opts: &ControllerOptions,
-    out: &Path,
-) -> Result<ControllerReport, String> {
-    rt::stop_flag();
-    let (_node, services, warnings) = super::start("controller", &opts.service, &opts.rt)?;
-    let ports = services.controller_ports_within(Duration::from_secs(5))?;
-    let mut ctl =
-        crate::sim::scenario_controller::<T, A, N, D>(sc, arms).map_err(|e| e.to_string())?;
-    let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
+) -> ControllerLoopConfig {
     let period = (sc.dt() * 1e9).round() as u64;
-    let timeout = (opts.plant_timeout * 1e9) as u64;
-    let guard = opts.guard_us * 1000;
-
-    let mut oversleep_peak = 0.0f64;
-    let mut compute = Latency::default();
-    let mut pickup = Latency::default();
-    let mut steps = 0u64;
-    let mut skipped = 0u64;
-    let mut last_seq: Option<u64> = None;
-    // A live plant publishes one state a period: more than a plant timeout's worth ahead of
-    // the last one is not a state of this run.
-    let max_jump = (timeout / period.max(1)).max(1000);
-    let mut refused = Refused::default();
-    let mut last_publish = 0u64;
-    let mut last_seen = now_ns();
-    let mut allocs_before = None;
-    let mut pool_before = 0;
-    rt::stop_flag();
-    alloc_count::use_pool(true);
-    let mut exit = "plant ended the run".to_string();
-    loop {
-        if rt::stop_requested() {
-            exit = "interrupted by a signal".into();
-            break;
-        }
-        // Wait for the next state.
-        if opts.wait == WaitStrategy::Hybrid && last_seq.is_some() {
-            // Wake `guard` before the expected sample, widened by how late this thread's own
-            // wake-ups have recently been (a peak that decays by 10 % a period, capped at a
-            // quarter period), so that a burst of late wake-ups does not make the controller
-            // miss the samples it slept for, without polling for long after the burst.
-            let widen = (oversleep_peak as u64).min(period / 4);
-            let target = (last_publish + period).saturating_sub(guard + widen);
-            if target > now_ns() {
-                sleep_until(target);
-                let late = now_ns().saturating_sub(target) as f64;
-                oversleep_peak = (oversleep_peak * 0.9).max(late);
-            }
-        }
-        let state: PlantState = loop {
-            // Only the run's states, in order: a state without the token, or whose sequence
-            // goes back or jumps further than a live plant can, is dropped and counted. (The
-            // first state may have any sequence: a restarted controller joins mid-run.)
-            let (newest, n) =
-                ports.newest_state(|s| refused.accept(s, opts.token, last_seq, max_jump))?;
-            skipped += n;
-            if let Some(s) = newest {
-                break s;
-            }
-            let now = now_ns();
-            // Before the first state, allow the plant its start-up (it waits for us to connect).
-            let limit = if last_seq.is_some() {
-                timeout
-            } else {
-                timeout.max(10_000_000_000)
-            };
-            if now - last_seen > limit {
-                let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
-                let loans = alloc_count::pool_allocations() - pool_before;
-                alloc_count::use_pool(false);
-                let last = last_seq.map_or("none".to_string(), |s| s.to_string());
-                return finish(
-                    out,
-                    format!(
-                        "plant gone: no state for {:.1} s after seq {last}",
-                        opts.plant_timeout
-                    ),
-                    opts.wait,
-                    steps,
-                    skipped,
-                    refused,
-                    &compute,
-                    &pickup,
-                    allocs,
-                    loans,
-                    warnings,
-                );
-            }
-            match opts.wait {
-                WaitStrategy::Event => {
-                    let _ = ports
-                        .wake
-                        .timed_wait(|_| {}, Duration::from_millis(50))
-                        .map_err(|e| format!("wait: {e}"))?;
-                }
-                WaitStrategy::Poll | WaitStrategy::Hybrid => std::hint::spin_loop(),
-            }
-        };
-        let seen = now_ns();
-        last_seen = seen;
-        if state.flags & PlantState::END != 0 {
-            break;
-        }
-        pickup.record(seen.saturating_sub(state.publish_ns));
-        last_seq = Some(state.seq);
-        last_publish = state.publish_ns;
-
-        let m = match state.measurement::<N, D>() {
-            Some(m) if state.arm_id == arm_id => m,
-            _ => {
-                alloc_count::use_pool(false);
-                return Err(format!(
-                    "the plant runs another arm (N = {}, D = {}, arm id {:016x}) than this \
-                     controller (N = {N}, D = {D}, arm id {arm_id:016x}): refusing to control it",
-                    state.joints, state.task, state.arm_id
-                ));
-            }
-        };
-        let t0 = now_ns();
-        // The plant keeps the reference clock (it knows the outages): sample where it says.
-        ctl.set_clock(state.ref_tick);
-        let (cmd, out_tick) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
-        let dt = now_ns() - t0;
-        ports.publish(TorqueCommand::new(
-            state.seq,
-            arm_id,
-            opts.token,
-            &out_tick.tau,
-            dt,
-            cmd.flags.bits(),
-            cmd.error.map_or(0, |e| e.code()),
-        ))?;
-        compute.record(dt);
-        steps += 1;
-        if allocs_before.is_none() {
-            allocs_before = Some(alloc_count::this_thread());
-            pool_before = alloc_count::pool_allocations();
-        }
+    let g = GuardConfig::for_period(period);
+    let min = (opts.guard_us * 1000).min(g.max_ns());
+    ControllerLoopConfig {
+        period_ns: period,
+        token: opts.token,
+        arm_id: arms::arm_id::<A, N, D>(&arms.plant),
+        wait: opts.wait,
+        guard: GuardConfig::new(min, g.max_ns(), 5_000, 0.99).unwrap_or(g),
+        plant_timeout_ns: (opts.plant_timeout * 1e9) as u64,
+        first_state_timeout_ns: 10_000_000_000,
     }
-    let allocs = allocs_before.map_or(0, |b| alloc_count::this_thread() - b);
-    let loans = alloc_count::pool_allocations() - pool_before;
-    alloc_count::use_pool(false);
-    finish(
-        out, exit, opts.wait, steps, skipped, refused, &compute, &pickup, allocs, loans, warnings,
-    )
 }
 
-#[allow(clippy::too_many_arguments)]
-fn finish(
+/// Runs the controller loop on `link` (any transport) and writes `controller.json`.
+pub fn run_on<T: Real, A: ArmModel<N, D>, L: ControllerLink, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    opts: &ControllerOptions,
+    link: &mut L,
     out: &Path,
-    exit: String,
-    wait: WaitStrategy,
-    steps: u64,
-    skipped_states: u64,
-    refused: Refused,
-    compute: &Latency,
-    pickup: &Latency,
-    loop_allocations: u64,
-    pool_allocations: u64,
-    warnings: Vec<String>,
 ) -> Result<ControllerReport, String> {
-    let (u, s) = rt::cpu_time_ns();
+    let mut ctl =
+        crate::sim::scenario_controller::<T, A, N, D>(sc, arms).map_err(|e| e.to_string())?;
+    let cfg = loop_config(sc, arms, opts);
+    let arm_id = cfg.arm_id;
+    let mut s = cfg.state();
+    let warnings = super::apply_rt("controller", &opts.rt)?;
+    alloc_count::use_pool(true).map_err(|e| e.to_string())?;
+    let t0 = rt::now_ns();
+    let end = cfg.run(
+        &mut s,
+        link,
+        &mut Monotonic,
+        |state: &PlantState| {
+            let m = match state.measurement::<N, D>() {
+                Some(m) if state.arm_id == arm_id => m,
+                _ => {
+                    return Err(format!(
+                        "the plant runs another arm (N = {}, D = {}, arm id {:016x}) than this \
+                         controller (N = {N}, D = {D}, arm id {arm_id:016x}): refusing to control it",
+                        state.joints, state.task, state.arm_id
+                    ))
+                }
+            };
+            // The plant keeps the reference clock (it knows the outages): sample where it says.
+            ctl.set_clock(state.ref_tick);
+            let (cmd, out_tick) = ctl.step(&m, state.flags & PlantState::SAFE_STOP != 0);
+            Ok(TorqueCommand::new(
+                0,
+                0,
+                0,
+                &out_tick.tau,
+                0,
+                cmd.flags.bits(),
+                cmd.error.map_or(0, |e| e.code()),
+            ))
+        },
+        &rt::stop_requested,
+    );
+    let wall = rt::now_ns() - t0;
+    let _ = alloc_count::use_pool(false);
+    let exit = match end {
+        ControllerEnd::PlantEnded => "plant ended the run".to_string(),
+        ControllerEnd::Interrupted => "interrupted by a signal".to_string(),
+        ControllerEnd::PlantGone(last) => format!(
+            "plant gone: no state for {:.1} s after seq {}",
+            opts.plant_timeout,
+            last.map_or("none".to_string(), |s| s.to_string())
+        ),
+        ControllerEnd::Refused(e) | ControllerEnd::Link(e) => return Err(e),
+    };
+    let (u, sy) = rt::cpu_time_ns();
     let report = ControllerReport {
         exit,
-        wait,
-        steps,
-        skipped_states,
-        refused,
-        compute: compute.percentiles(),
-        pickup: pickup.percentiles(),
-        cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
-        loop_allocations,
-        pool_allocations,
+        wait: opts.wait,
+        settings: opts.rt.describe(),
+        steps: s.steps,
+        skipped_states: s.skipped,
+        refused: s.refused,
+        compute: s.compute.percentiles(),
+        pickup: s.pickup.percentiles(),
+        wake: s.wake.percentiles(),
+        cpu_share: (u + sy) as f64 / wall.max(1) as f64,
+        cpu_s: [u as f64 / 1e9, sy as f64 / 1e9],
+        loop_allocations: s.loop_allocations,
+        pool_allocations: s.pool_allocations,
         pool_exhausted: alloc_count::pool_exhausted(),
         warnings,
     };
@@ -317,4 +193,17 @@ fn finish(
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("controller.json"), json).map_err(|e| e.to_string())?;
     Ok(report)
+}
+
+fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    opts: &ControllerOptions,
+    out: &Path,
+) -> Result<ControllerReport, String> {
+    rt::stop_flag();
+    let (_node, services) = super::start("controller", &opts.service)?;
+    let mut ports =
+        services.controller_ports_within(Duration::from_secs(5), opts.wait == Wait::Event)?;
+    run_on::<T, A, _, N, D>(sc, arms, opts, &mut ports, out)
 }

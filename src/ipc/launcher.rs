@@ -1,9 +1,9 @@
 //! `armloop run`: spawns the plant and controller processes, pins them, reaps them and prints
 //! the timing report; and `armloop floor`, the kernel's own wake-up lateness.
-use super::controller_proc::{ControllerReport, WaitStrategy};
+use super::controller_proc::{ControllerReport, Wait};
 use super::plant_proc::PlantReport;
-use crate::rt::{self, now_ns, sleep_until, RtOptions};
-use crate::timing::{Latency, Percentiles};
+use armloop_rt::os::{self as rt, now_ns, RtOptions};
+use armloop_rt::timing::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -12,7 +12,7 @@ use std::process::{Child, Command, Stdio};
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     /// Controller wait strategy.
-    pub wait: WaitStrategy,
+    pub wait: Wait,
     /// SCHED_FIFO priority for both loops.
     pub fifo_priority: Option<i32>,
     /// mlockall in both processes.
@@ -21,65 +21,26 @@ pub struct RunOptions {
     pub pin: bool,
     /// Make a refused real-time setting an error.
     pub strict: bool,
-    /// Measure the kernel's floor beside the loop.
+    /// Measure the kernel's floor before the loop, under the plant loop's settings.
     pub floor: bool,
+    /// Keep the kernel's default timer slack (50 µs) instead of 1 ns.
+    pub default_slack: bool,
 }
 
-/// The kernel's floor: bare periodic wake-up lateness, like cyclictest.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct FloorReport {
-    /// Period, µs.
-    pub period_us: f64,
-    /// Wake-ups measured.
-    pub wakeups: u64,
-    /// Lateness of each wake-up.
-    pub lateness: Percentiles,
-    /// Share of wake-ups later than the given threshold.
-    pub over_threshold: f64,
-    /// The threshold, µs (the loop's deadline when run beside it).
-    pub threshold_us: f64,
-    /// Share of wake-ups more than 1 ms late.
-    pub over_1ms: f64,
-    /// Warnings from real-time settings that were not permitted.
-    pub warnings: Vec<String>,
-    /// Histogram buckets (µs upper bound, count).
-    pub buckets: Vec<(f64, u64)>,
-}
-
-/// Measures periodic wake-up lateness for `seconds` at `period_ns` on the calling thread.
-pub fn floor(
-    period_ns: u64,
-    seconds: f64,
-    threshold_ns: u64,
-    rt_opts: &RtOptions,
-) -> Result<FloorReport, String> {
-    let warnings = rt::apply(rt_opts)?;
-    let mut h = Latency::default();
-    let n = (seconds * 1e9 / period_ns as f64) as u64;
-    let mut next = now_ns() + period_ns;
-    for _ in 0..n {
-        if rt::stop_requested() {
-            break;
-        }
-        sleep_until(next);
-        let late = now_ns().saturating_sub(next);
-        h.record(late);
-        next += period_ns;
-        if late >= period_ns {
-            next += (late / period_ns) * period_ns;
+impl RunOptions {
+    /// The real-time settings of a loop thread on `cpu`.
+    pub fn rt(&self, cpu: Option<usize>) -> RtOptions {
+        RtOptions {
+            fifo_priority: self.fifo_priority,
+            mlockall: self.mlockall,
+            cpu,
+            strict: self.strict,
+            timer_slack_ns: (!self.default_slack).then_some(1),
         }
     }
-    Ok(FloorReport {
-        period_us: period_ns as f64 / 1e3,
-        wakeups: n,
-        lateness: h.percentiles(),
-        over_threshold: h.fraction_above(threshold_ns),
-        threshold_us: threshold_ns as f64 / 1e3,
-        over_1ms: h.fraction_above(1_000_000),
-        warnings,
-        buckets: h.buckets(),
-    })
 }
+
+pub use armloop_rt::floor::{floor, floor_on, FloorReport};
 
 /// What `armloop run` gathers.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -88,7 +49,8 @@ pub struct RunReport {
     pub plant: PlantReport,
     /// The controller's report.
     pub controller: ControllerReport,
-    /// The floor measured beside the loop, if asked.
+    /// The floor, measured just before the loop on the plant's CPU under the plant loop's
+    /// settings (timer slack, scheduler, pinning), if asked.
     pub floor: Option<FloorReport>,
     /// Loop miss rate / floor's share of wake-ups past the deadline.
     pub miss_ratio_to_floor: Option<f64>,
@@ -128,6 +90,9 @@ fn rt_args(o: &RunOptions, cpu: Option<usize>) -> Vec<String> {
     }
     if let Some(c) = cpu {
         a.extend(["--cpu".to_string(), c.to_string()]);
+    }
+    if o.default_slack {
+        a.push("--default-slack".into());
     }
     a
 }
@@ -199,6 +164,26 @@ pub fn run(
         }
         what
     };
+    // The floor first: one bare sleeper on each loop's CPU under that loop's settings, on one
+    // grid (a slot is late when either is), in threads of their own; then the loop runs alone
+    // on its CPUs. Up to 10 s.
+    let floor = if o.floor {
+        let period = (sc.dt() * 1e9).round() as u64;
+        let threshold = (sc.realtime.deadline * period as f64) as u64;
+        let threads = [plant_cpu, ctl_cpu].map(|cpu| RtOptions {
+            mlockall: false,
+            ..o.rt(cpu)
+        });
+        let f = floor_on(&threads, period, sc.duration.min(10.0), threshold).map_err(|e| {
+            fail(
+                format!("floor: {e}"),
+                ["not started".into(), "not started".into()],
+            )
+        })?;
+        Some(f)
+    } else {
+        None
+    };
     let mut controller = spawn(&ctl_args, token).map_err(|e| {
         fail(
             format!("the controller did not start: {e}"),
@@ -228,19 +213,6 @@ pub fn run(
             ));
         }
     };
-
-    let floor_thread = o.floor.then(|| {
-        let period = (sc.dt() * 1e9).round() as u64;
-        let threshold = (sc.realtime.deadline * period as f64) as u64;
-        let rt_opts = RtOptions {
-            fifo_priority: o.fifo_priority,
-            mlockall: false,
-            cpu: plant_cpu,
-            strict: false,
-        };
-        let seconds = sc.duration;
-        std::thread::spawn(move || floor(period, seconds, threshold, &rt_opts))
-    });
 
     // Reap both (waitpid), so that no zombie keeps a PID that iceoryx2 still sees as alive. On
     // SIGINT or SIGTERM, pass SIGTERM on to both (they stop at a tick boundary and write their
@@ -277,13 +249,6 @@ pub fn run(
         }
     };
     let children = [what(&plant_status), what(&ctl_status)];
-    let floor = match floor_thread {
-        Some(t) => Some(
-            t.join()
-                .map_err(|_| "floor thread panicked".to_string())??,
-        ),
-        None => None,
-    };
     let read = |name: &str| -> Result<String, String> {
         std::fs::read_to_string(out.join(name)).map_err(|e| format!("{name}: {e}"))
     };
@@ -345,7 +310,7 @@ pub fn run(
         ("round trip", &report.plant.round_trip_buckets),
     ];
     if let Some(f) = &report.floor {
-        series.push(("floor (bare wake-up)", &f.buckets));
+        series.push(("floor (bare wake-up, before the loop)", &f.buckets));
     }
     crate::report::write_latency_plot(
         &out.join("latency.svg"),
@@ -369,11 +334,26 @@ pub fn format_report(r: &RunReport) -> String {
     let c = &p.counts;
     let mut s = String::new();
     s.push_str(&format!(
-        "{}: {} | {} ticks at {:.0} Hz, deadline {:.0} µs after each slot, controller wait = {:?}\n\n",
-        p.name, p.status, c.ticks, 1e6 / p.period_us, p.deadline_us, r.controller.wait
+        "{}: {} | {} ticks at {:.0} Hz, deadline {:.0} µs after each slot, controller wait = {:?}\n\
+         plant loop: {}; controller loop: {}\n\n",
+        p.name,
+        p.status,
+        c.ticks,
+        1e6 / p.period_us,
+        p.deadline_us,
+        r.controller.wait,
+        p.settings,
+        r.controller.settings
     ));
     s.push_str("| latency (µs) | n | p50 | p90 | p99 | p99.9 | p99.99 | max |\n|---|---|---|---|---|---|---|---|\n");
-    s.push_str(&row("wake-up lateness", &p.lateness));
+    s.push_str(&row("plant wake-up lateness (sleep)", &p.lateness));
+    s.push('\n');
+    s.push_str(&row(
+        "plant send lateness (after the slot)",
+        &p.send_lateness,
+    ));
+    s.push('\n');
+    s.push_str(&row("plant guard (sleep-then-spin)", &p.guard));
     s.push('\n');
     s.push_str(&row("round trip", &p.round_trip));
     s.push('\n');
@@ -382,7 +362,14 @@ pub fn format_report(r: &RunReport) -> String {
     s.push_str(&row("plant step", &p.plant_step));
     s.push('\n');
     if let Some(f) = &r.floor {
-        s.push_str(&row("floor (bare wake-up)", &f.lateness));
+        s.push_str(&row(
+            "floor (bare wake-up, later of the two CPUs)",
+            &f.lateness,
+        ));
+        for (i, p) in f.per_thread.iter().enumerate() {
+            s.push('\n');
+            s.push_str(&row(&format!("floor, sleeper {i} alone"), p));
+        }
         s.push('\n');
     }
     s.push_str(&format!(
@@ -405,18 +392,20 @@ pub fn format_report(r: &RunReport) -> String {
     ));
     if let (Some(f), Some(ratio)) = (&r.floor, r.miss_ratio_to_floor) {
         s.push_str(&format!(
-            "floor: {:.4} % of bare wake-ups later than the deadline ({:.0} µs), {:.4} % over 1 ms; loop miss rate / floor = {:.2}\n",
-            100.0 * f.over_threshold, f.threshold_us, 100.0 * f.over_1ms, ratio
+            "floor ({}): {:.4} % of bare wake-ups later than the deadline ({:.0} µs), {:.4} % over 1 ms; loop miss rate / floor = {:.2}\n",
+            f.settings, 100.0 * f.over_threshold, f.threshold_us, 100.0 * f.over_1ms, ratio
         ));
     }
     s.push_str(&format!(
-        "CPU time: plant {:.2} s user + {:.2} s sys, controller {:.2} s user + {:.2} s sys; \
+        "CPU: plant {:.1} % of a core ({:.1} % spinning to slots), controller {:.1} %; plant loop \
+         thread {:.2} voluntary + {:.3} involuntary context switches a tick; \
          heap allocations in the loop: plant {} (pool: {}), controller {} (pool: {})\n\
          controller: {} ({} steps, {} states skipped)\n",
-        p.cpu_s[0],
-        p.cpu_s[1],
-        r.controller.cpu_s[0],
-        r.controller.cpu_s[1],
+        100.0 * p.cpu_share,
+        100.0 * p.spin_share,
+        100.0 * r.controller.cpu_share,
+        p.switches_per_tick[0],
+        p.switches_per_tick[1],
         p.loop_allocations,
         p.pool_allocations,
         r.controller.loop_allocations,

@@ -22,6 +22,7 @@ pub mod controller_proc;
 pub mod launcher;
 pub mod plant_proc;
 
+use armloop_rt::link::{ControllerLink, Incoming, LinkError, PlantLink};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -55,7 +56,7 @@ pub fn new_run_token() -> u64 {
     {
         return u64::from_le_bytes(b) | 1;
     }
-    let x = crate::rt::now_ns() ^ (u64::from(std::process::id()) << 32);
+    let x = armloop_rt::os::now_ns() ^ (u64::from(std::process::id()) << 32);
     x.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1
 }
 
@@ -81,21 +82,24 @@ pub fn cleanup_dead_nodes() -> usize {
     removed
 }
 
-/// What a loop process opens at start: its node, the run's services, and the warnings from
-/// real-time settings that were not permitted (printed with `who` as prefix).
-pub fn start(
-    who: &str,
-    prefix: &str,
-    rt_opts: &crate::rt::RtOptions,
-) -> Result<(Node<ipc::Service>, Services, Vec<String>), IpcError> {
+/// What a loop process opens at start: its node and the run's services. Real-time settings
+/// are applied later, by the loop thread itself, once its helper threads exist (so that they
+/// do not inherit them).
+pub fn start(who: &str, prefix: &str) -> Result<(Node<ipc::Service>, Services), IpcError> {
     cleanup_dead_nodes();
     let node = node(&format!("armloop-{who}"))?;
     let services = Services::open(&node, prefix)?;
-    let warnings = crate::rt::apply(rt_opts)?;
+    Ok((node, services))
+}
+
+/// Applies the loop thread's real-time settings and prints what was refused (prefixed with
+/// `who`); returns the warnings for the report.
+pub fn apply_rt(who: &str, rt_opts: &armloop_rt::os::RtOptions) -> Result<Vec<String>, IpcError> {
+    let warnings = armloop_rt::os::apply(rt_opts)?;
     for w in &warnings {
         eprintln!("{who}: {w}");
     }
-    Ok((node, services, warnings))
+    Ok(warnings)
 }
 
 /// A new node.
@@ -190,10 +194,11 @@ impl Services {
     pub fn controller_ports_within(
         &self,
         patience: std::time::Duration,
+        listen: bool,
     ) -> Result<ControllerPorts, IpcError> {
         let start = std::time::Instant::now();
         loop {
-            match self.controller_ports() {
+            match self.controller_ports(listen) {
                 Ok(p) => return Ok(p),
                 Err(e) if start.elapsed() >= patience => return Err(e),
                 Err(_) => {
@@ -204,8 +209,19 @@ impl Services {
         }
     }
 
-    /// The controller's ports.
-    pub fn controller_ports(&self) -> Result<ControllerPorts, IpcError> {
+    /// The controller's ports; the wake-up listener only for the `event` wait (`listen`), and
+    /// first, so that a plant that sees the controller connected also sees its listener.
+    pub fn controller_ports(&self, listen: bool) -> Result<ControllerPorts, IpcError> {
+        let wake = if listen {
+            Some(
+                self.wake
+                    .listener_builder()
+                    .create()
+                    .map_err(e("wake listener"))?,
+            )
+        } else {
+            None
+        };
         Ok(ControllerPorts {
             state: self
                 .state
@@ -217,11 +233,7 @@ impl Services {
                 .publisher_builder()
                 .create()
                 .map_err(e("command publisher"))?,
-            wake: self
-                .wake
-                .listener_builder()
-                .create()
-                .map_err(e("wake listener"))?,
+            wake,
         })
     }
 
@@ -247,15 +259,50 @@ pub struct PlantPorts {
     pub wake: Notifier<ipc::Service>,
 }
 
-impl PlantPorts {
-    /// Publishes one state through a loan (written in place, no copy) and notifies.
+/// The plant's side of the loop over iceoryx2 ([`PlantLink`]): states through a loan
+/// (written in place, no copy), commands with their publisher's id as the sender. The wake-up
+/// event is notified only when the controller listens (its `event` wait): the notification is
+/// a system call (a Unix datagram), and the loop makes none it does not need. Whether it
+/// listens is read once, when it has connected (it creates its listener before its other
+/// ports), so that a stray listener later cannot make the loop notify.
+pub struct IoxPlant {
+    ports: PlantPorts,
+    notify: bool,
+}
+
+impl IoxPlant {
+    /// The link over `ports` of `services`, once the controller has connected.
+    pub fn new(ports: PlantPorts, services: &Services) -> Self {
+        Self {
+            ports,
+            notify: services.wake.dynamic_config().number_of_listeners() > 0,
+        }
+    }
+}
+
+impl PlantLink for IoxPlant {
     #[inline]
-    pub fn publish(&self, s: PlantState) -> Result<(), IpcError> {
-        let sample = self.state.loan_uninit().map_err(e("loan"))?;
-        sample.write_payload(s).send().map_err(e("send"))?;
-        // A dropped notification is harmless: the controller drains by sequence number.
-        let _ = self.wake.notify();
+    fn publish(&mut self, s: &PlantState) -> Result<(), LinkError> {
+        let sample = self.ports.state.loan_uninit().map_err(e("loan"))?;
+        sample.write_payload(*s).send().map_err(e("send"))?;
+        if self.notify {
+            // A dropped notification is harmless: the controller drains by sequence number.
+            let _ = self.ports.wake.notify();
+        }
         Ok(())
+    }
+
+    #[inline]
+    fn receive(&mut self) -> Result<Option<Incoming>, LinkError> {
+        Ok(self
+            .ports
+            .command
+            .receive()
+            .map_err(e("receive"))?
+            .map(|c| Incoming {
+                command: *c,
+                sender: c.header().publisher_id().value(),
+            }))
     }
 }
 
@@ -265,37 +312,28 @@ pub struct ControllerPorts {
     pub state: Subscriber<ipc::Service, PlantState, ()>,
     /// Publishes commands.
     pub command: Publisher<ipc::Service, TorqueCommand, ()>,
-    /// Woken by the plant.
-    pub wake: Listener<ipc::Service>,
+    /// Woken by the plant (the `event` wait only).
+    pub wake: Option<Listener<ipc::Service>>,
 }
 
-impl ControllerPorts {
-    /// Publishes one command through a loan.
+impl ControllerLink for ControllerPorts {
     #[inline]
-    pub fn publish(&self, c: TorqueCommand) -> Result<(), IpcError> {
+    fn receive(&mut self) -> Result<Option<PlantState>, LinkError> {
+        Ok(self.state.receive().map_err(e("receive"))?.map(|s| *s))
+    }
+
+    #[inline]
+    fn publish(&mut self, c: &TorqueCommand) -> Result<(), LinkError> {
         let sample = self.command.loan_uninit().map_err(e("loan"))?;
-        sample.write_payload(c).send().map_err(e("send"))?;
+        sample.write_payload(*c).send().map_err(e("send"))?;
         Ok(())
     }
 
-    /// The newest state waiting that `accept` takes, if any, and how many older accepted ones
-    /// were skipped. States `accept` refuses are dropped (it counts them).
-    #[inline]
-    pub fn newest_state(
-        &self,
-        mut accept: impl FnMut(&PlantState) -> bool,
-    ) -> Result<(Option<PlantState>, u64), IpcError> {
-        let mut newest = None;
-        let mut skipped = 0;
-        while let Some(s) = self.state.receive().map_err(e("receive"))? {
-            if !accept(&s) {
-                continue;
-            }
-            if newest.is_some() {
-                skipped += 1;
-            }
-            newest = Some(*s);
+    fn block(&mut self, timeout_ns: u64) -> Result<(), LinkError> {
+        if let Some(w) = &self.wake {
+            w.timed_wait(|_| {}, std::time::Duration::from_nanos(timeout_ns))
+                .map_err(e("wait"))?;
         }
-        Ok((newest, skipped))
+        Ok(())
     }
 }

@@ -1,26 +1,29 @@
-//! The plant process: a periodic loop on CLOCK_MONOTONIC that publishes the state, waits for
-//! the answering command until the deadline and integrates one period.
+//! The plant process: the scenario's arm simulator driven by the loop engine
+//! (`armloop_rt::plant_loop`: slots, deadline, hold / safe stop / re-arm through the safety
+//! layer, the reference clock) over iceoryx2 ([`super::IoxPlant`]); this file is the wiring:
+//! the services, the log writer thread, the real-time settings and the reports.
 //!
-//! What is applied is the safety layer's decision (`armloop_controller::safety`, the same code
-//! as in `sim`): a missed deadline holds the last torque and counts the miss; a command that
-//! arrives later is counted and discarded; a command that is not finite or over the torque
-//! limits is rejected. After `max_consecutive_misses` samples without an acceptable command
-//! the layer enters its safe stop (joint damping plus gravity compensation), and the plant
-//! keeps running and logging; the state it publishes carries `SAFE_STOP`, so the controller
-//! pauses its reference. It re-arms after `rearm_ticks` accepted commands in a row, ramping
-//! at the torque-rate limit.
-use crate::alloc_count;
+//! Threads: the log writer is started first, at nice 10 under SCHED_OTHER and off the loop's
+//! CPU; then the loop thread (this one) takes its real-time settings (timer slack 1 ns, and
+//! `--fifo`, `--mlockall`, `--cpu` if given) and the allocator pool. The loop hands each tick
+//! to the writer through a bounded `heapless::spsc` ring ([`armloop_rt::ring`]): a full ring
+//! drops and counts (`log drops` in the report, `log_drops` in `timing.json`), and never blocks
+//! the loop; the writer streams `log.csv` and `ticks.csv` to disk as the run goes.
 use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::report::{LogSink, Row, SafetyReport};
-use crate::rt::{self, now_ns, sleep_until, RtOptions};
 use crate::scenario::Scenario;
-use crate::timing::{Counts, Latency, Percentiles, SuccessRate};
-use armloop_controller::ResumeState;
-use armloop_plant::{Status, TickOutput, TickRecord};
-use armloop_shared::msg::PlantState;
+use armloop_plant::{Divergence, Plant, Status, TickOutput, TickRecord};
+use armloop_rt::alloc_count;
+use armloop_rt::link::Monotonic;
+use armloop_rt::os::{self as rt, now_ns, RtOptions};
+use armloop_rt::plant_loop::{Arm, PlantEnd, PlantLoop, PlantLoopConfig, TickLog};
+use armloop_rt::ring::LogRing;
+use armloop_rt::timing::{Counts, Percentiles};
+use armloop_rt::wait::GuardConfig;
+use armloop_shared::{Measurement, SVector};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::mpsc::{sync_channel, TrySendError};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Settings of the plant process.
 #[derive(Clone, Debug)]
@@ -33,18 +36,6 @@ pub struct PlantOptions {
     pub connect_timeout: f64,
     /// The run's token (from `ARMLOOP_RUN_TOKEN`).
     pub token: u64,
-}
-
-/// Timing of one tick, for `ticks.csv`.
-#[derive(Clone, Copy, Debug, Serialize)]
-struct TickTiming {
-    tick: u64,
-    lateness_ns: u64,
-    round_trip_ns: u64,
-    compute_ns: u64,
-    step_ns: u64,
-    miss: bool,
-    safe_stop: bool,
 }
 
 /// What `timing.json` holds.
@@ -64,8 +55,23 @@ pub struct PlantReport {
     pub miss_rate: f64,
     /// Lowest success rate over 100 ticks.
     pub min_success_rate: f64,
-    /// Wake-up lateness of the loop.
+    /// The real-time settings of the loop thread, as applied.
+    pub settings: String,
+    /// The loop thread's timer slack, read back from the kernel, ns.
+    pub timer_slack_ns: u64,
+    /// Wake-up lateness of the loop's sleeps (after slot − guard): the kernel's.
     pub lateness: Percentiles,
+    /// The states' send lateness after their slots (sleep, then spin to the slot).
+    pub send_lateness: Percentiles,
+    /// The sleep-then-spin guard in force.
+    pub guard: Percentiles,
+    /// Share of the run the loop spent spinning to its slots.
+    pub spin_share: f64,
+    /// CPU time of the process per second of run.
+    pub cpu_share: f64,
+    /// The loop thread's voluntary context switches per tick (its sleeps: 1 when it makes no
+    /// other blocking call), and involuntary ones (preemptions) per tick.
+    pub switches_per_tick: [f64; 2],
     /// Publish to command received.
     pub round_trip: Percentiles,
     /// The controller's compute time, as it reported it.
@@ -91,10 +97,30 @@ pub struct PlantReport {
     pub round_trip_buckets: Vec<(f64, u64)>,
 }
 
-struct LogItem<const N: usize, const D: usize> {
-    record: TickRecord<f64, N, D>,
-    timing: TickTiming,
+/// The scenario's simulated arm, as the loop engine sees it.
+struct SimArm<A, const N: usize, const D: usize> {
+    plant: Plant<f64, A, N, D>,
+    arm: A,
 }
+
+impl<A: ArmModel<N, D>, const N: usize, const D: usize> Arm<N, D> for SimArm<A, N, D> {
+    type Error = Divergence;
+    #[inline]
+    fn measure(&mut self) -> Result<Measurement<f64, N, D>, Divergence> {
+        self.plant.measure()
+    }
+    #[inline]
+    fn gravity(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        self.arm.gravity(q)
+    }
+    #[inline]
+    fn advance(&mut self, tau: &SVector<f64, N>) -> Result<(), Divergence> {
+        self.plant.advance(tau)
+    }
+}
+
+/// Records the ring holds: 4 s at 1 kHz (the ring lives on the main thread's stack).
+const RING: usize = 4096;
 
 /// Runs the plant process; writes log.csv, summary.json, error.svg, ticks.csv and timing.json
 /// into `out`.
@@ -113,6 +139,27 @@ pub fn run(sc: &Scenario, opts: &PlantOptions, out: &Path) -> Result<PlantReport
     arms::dispatch(sc, Run(opts, out)).map_err(|e| e.to_string())?
 }
 
+/// The loop engine's configuration for `sc`.
+pub fn loop_config<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    token: u64,
+) -> Result<PlantLoop<N, D>, String> {
+    let period = (sc.dt() * 1e9).round() as u64;
+    PlantLoop::try_new(PlantLoopConfig {
+        period_ns: period,
+        deadline_ns: ((sc.realtime.deadline * period as f64) as u64).clamp(1, period),
+        ticks: sc.ticks(),
+        token,
+        arm_id: arms::arm_id::<A, N, D>(&arms.plant),
+        safety: arms::safety(sc, arms).map_err(|e| e.to_string())?,
+        resume: arms::resume(sc).map_err(|e| e.to_string())?,
+        trajectory: arms::trajectory::<f64, D>(sc),
+        guard: GuardConfig::for_period(period),
+    })
+    .map_err(|e| format!("realtime: {e}"))
+}
+
 fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
@@ -120,9 +167,9 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     out: &Path,
 ) -> Result<PlantReport, String> {
     rt::stop_flag();
-    let (_node, services, warnings) = super::start("plant", &opts.service, &opts.rt)?;
+    let (_node, services) = super::start("plant", &opts.service)?;
     let ports = services.plant_ports()?;
-
+    let engine = loop_config(sc, arms, opts.token)?;
     let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
     while !services.controller_connected() {
         if rt::stop_requested() {
@@ -136,277 +183,157 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
     }
+    let mut link = super::IoxPlant::new(ports, &services);
 
-    let ticks = sc.ticks();
-    // The log streams to disk as the run goes, through a bounded queue to a thread that is
-    // not the loop's: the loop never blocks on it (a full queue drops and counts), memory is
-    // constant for any duration, and the file holds every row up to the last flush (once a
-    // second) if the plant is killed.
-    let (tx, rx) = sync_channel::<LogItem<N, D>>(4096);
     let (n, d) = sc.dims();
     let mut sink = LogSink::create(out, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     let mut ticks_csv = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
     let every = sc.log_every.max(1);
-    let logger = std::thread::spawn(move || -> Result<LogSink, String> {
-        let mut error = None;
-        for item in rx {
-            // ticks.csv keeps the rows log.csv keeps (every `log_every`-th), joined by row.
-            let keep = sink.rows() % every == 0;
-            let r = sink.push(&Row::of(&item.record)).and_then(|()| {
-                if keep {
-                    ticks_csv
-                        .serialize(item.timing)
-                        .map_err(std::io::Error::other)
-                } else {
-                    Ok(())
+    let mut arm = SimArm {
+        plant: crate::sim::plant(sc, arms),
+        arm: arms.plant,
+    };
+    let mut state = engine.state();
+    let mut ring = LogRing::<TickLog<N, D>, RING>::new();
+    let (mut tx, mut rx) = ring.split();
+    let done = AtomicBool::new(false);
+    let loop_cpu = opts.rt.cpu;
+
+    let (end, warnings, switches, wall, slack, sink) = std::thread::scope(|scope| {
+        // The writer first, so that it does not inherit the loop's settings.
+        let writer = scope.spawn(|| -> Result<LogSink, String> {
+            for w in rt::helper_thread(loop_cpu) {
+                eprintln!("plant: log writer: {w}");
+            }
+            let mut error = None;
+            loop {
+                let Some(item) = rx.pop() else {
+                    if done.load(Ordering::Acquire) {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                    continue;
+                };
+                // ticks.csv keeps the rows log.csv keeps (every `log_every`-th), joined by row.
+                let keep = sink.rows() % every == 0;
+                let record = TickRecord {
+                    k: item.k,
+                    meas: item.meas,
+                    out: TickOutput {
+                        tau: item.tau,
+                        flags: item.flags,
+                        reference: item.reference,
+                    },
+                };
+                let r = sink.push(&Row::of(&record)).and_then(|()| {
+                    if keep {
+                        ticks_csv
+                            .serialize(item.timing)
+                            .map_err(std::io::Error::other)
+                    } else {
+                        Ok(())
+                    }
+                });
+                if let Err(e) = r {
+                    error.get_or_insert(e);
                 }
-            });
-            if let Err(e) = r {
-                error.get_or_insert(e);
-            }
-            if sink.rows() % 1000 == 0 {
-                let _ = sink.flush();
-                let _ = ticks_csv.flush();
-            }
-        }
-        ticks_csv.flush().map_err(|e| e.to_string())?;
-        match error {
-            Some(e) => Err(format!("writing the log: {e}")),
-            None => Ok(sink),
-        }
-    });
-
-    let mut plant = crate::sim::plant(sc, arms);
-    let arm_id = arms::arm_id::<A, N, D>(&arms.plant);
-    let traj = arms::trajectory::<f64, D>(sc);
-    let rtc = &sc.realtime;
-    let period = (sc.dt() * 1e9).round() as u64;
-    let deadline = (rtc.deadline * period as f64) as u64;
-    let mut guard = crate::sim::guard(sc, arms).map_err(|e| e.to_string())?;
-    // The reference clock: kept here, because the plant knows the outages, and published with
-    // each state; the same clock in f64 gives the reference this log records.
-    let resume = arms::resume(sc).map_err(|e| e.to_string())?;
-    let mut clock = ResumeState::<f64, D>::default();
-
-    let mut lateness = Latency::default();
-    let mut round_trip = Latency::default();
-    let mut compute = Latency::default();
-    let mut step = Latency::default();
-    let mut success = SuccessRate::default();
-    let mut counts = Counts::default();
-    let mut miss_ticks = Vec::with_capacity(1000);
-    let mut miss_run = 0u64;
-    let mut publisher = None;
-    let mut status = Status::Ok;
-
-    // Counted from the end of tick 0: the first publish and receive set up iceoryx2's
-    // connections (about 140 allocations), which is start-up.
-    let mut allocs_before = u64::MAX;
-    let mut pool_before = 0;
-    let mut interrupted = None;
-    rt::stop_flag();
-    alloc_count::use_pool(true);
-    let mut next = now_ns() + period;
-    for k in 0..ticks {
-        sleep_until(next);
-        let slot = next;
-        let woke = now_ns();
-        let late = woke.saturating_sub(next);
-        lateness.record(late);
-        if late >= period {
-            let behind = late / period;
-            counts.skipped_slots += behind;
-            next += behind * period;
-        }
-
-        let meas = match plant.measure() {
-            Ok(m) => m,
-            Err(d) => {
-                status = Status::Diverged(d);
-                break;
-            }
-        };
-        let state_flags = if guard.safe_stop() {
-            PlantState::SAFE_STOP
-        } else {
-            0
-        };
-        let published = now_ns();
-        let mut state = PlantState::new(k, published, arm_id, opts.token, &meas, state_flags);
-        state.ref_tick = clock.clock;
-        ports.publish(state)?;
-        let (reference, _) = resume.reference(
-            &mut clock,
-            &traj,
-            &meas.x,
-            &meas.xd,
-            &meas.xdd,
-            state_flags != 0,
-        );
-
-        // Wait for the answer to k until the deadline, measured from the nominal slot (so a late
-        // wake-up eats into it, as it would on a real robot); discard and count older answers.
-        let due = slot + deadline;
-        let mut answer = None;
-        loop {
-            while let Some(c) = ports
-                .command
-                .receive()
-                .map_err(|e| format!("receive: {e}"))?
-            {
-                // Only this run's controller, for this arm: anything else is counted apart and
-                // never applied. The plant holds to the publisher (iceoryx2's id) it took the
-                // first command from, and takes another only while the safe stop holds the
-                // arm (the first one is gone: a restarted controller).
-                let id = c.header().publisher_id();
-                let known = publisher.is_none_or(|p| p == id);
-                let ours = c.token == opts.token && c.arm_id == arm_id && c.seq <= k;
-                if !ours || (!known && !guard.safe_stop()) {
-                    counts.foreign += 1;
-                } else if c.seq == k {
-                    publisher = Some(id);
-                    answer = Some((*c, now_ns()));
-                } else {
-                    counts.late_arrivals += 1;
+                if sink.rows() % 1000 == 0 {
+                    let _ = sink.flush();
+                    let _ = ticks_csv.flush();
                 }
             }
-            if answer.is_some() || now_ns() >= due {
-                break;
+            ticks_csv.flush().map_err(|e| e.to_string())?;
+            match error {
+                Some(e) => Err(format!("writing the log: {e}")),
+                None => Ok(sink),
             }
-            std::hint::spin_loop();
+        });
+        let result = (|| -> Result<_, String> {
+            let warnings = super::apply_rt("plant", &opts.rt)?;
+            let slack = rt::timer_slack();
+            alloc_count::use_pool(true).map_err(|e| e.to_string())?;
+            let switches_before = rt::context_switches();
+            let t0 = now_ns();
+            let end = engine.run(
+                &mut state,
+                &mut link,
+                &mut Monotonic,
+                &mut arm,
+                &mut tx,
+                &rt::stop_requested,
+            );
+            let wall = now_ns() - t0;
+            let switches =
+                rt::context_switches()
+                    .zip(switches_before)
+                    .map_or([f64::NAN; 2], |(a, b)| {
+                        let t = state.stats.counts.ticks.max(1) as f64;
+                        [(a.0 - b.0) as f64 / t, (a.1 - b.1) as f64 / t]
+                    });
+            let _ = alloc_count::use_pool(false);
+            let last = arm.measure().unwrap_or(Measurement::zeros());
+            engine.finish(&state, &mut link, &mut Monotonic, &last);
+            Ok((end, warnings, switches, wall, slack))
+        })();
+        done.store(true, Ordering::Release);
+        let sink = writer
+            .join()
+            .map_err(|_| "log thread panicked".to_string())
+            .and_then(|r| r);
+        result.map(|(e, w, s, t, k)| (e, w, s, t, k, sink))
+    })?;
+    let mut sink = sink?;
+    let status = match &end {
+        PlantEnd::Done => Status::Ok,
+        PlantEnd::Arm(_, d) => Status::Diverged(*d),
+        PlantEnd::Interrupted(k) => {
+            sink.interrupted(format!("by a signal after tick {k}"));
+            Status::Ok
         }
-
-        let on_time = answer.is_some();
-        success.push(on_time);
-        let (mut rt_ns, mut cmp_ns) = (0, 0);
-        if let Some((c, at)) = answer {
-            counts.on_time += 1;
-            miss_run = 0;
-            rt_ns = at - published;
-            cmp_ns = c.compute_ns;
-            round_trip.record(rt_ns);
-            compute.record(cmp_ns);
-        } else {
-            counts.misses += 1;
-            miss_run += 1;
-            counts.longest_miss_run = counts.longest_miss_run.max(miss_run);
-            if miss_ticks.len() < miss_ticks.capacity() {
-                miss_ticks.push(k);
-            }
+        PlantEnd::Link(e) => {
+            sink.interrupted(format!("the transport failed: {e}"));
+            Status::Ok
         }
-        // The safety layer decides what is applied: the command if it passes, else the held
-        // torque or the safe stop (the same code as `sim`, so a run without misses is
-        // bit-identical to it).
-        let command = answer.and_then(|(c, _)| c.torque::<N>());
-        let (tau, safety_flags) = guard.apply(&meas, command.as_ref());
-        let flags = answer.map_or(0, |(c, _)| c.flags) | safety_flags.bits();
-        let safe_stop = guard.safe_stop();
-
-        let record = TickRecord {
-            k,
-            meas,
-            out: TickOutput {
-                tau,
-                flags,
-                reference: reference.x,
-            },
-        };
-        let t0 = now_ns();
-        let advanced = plant.advance(&tau);
-        let step_ns = now_ns() - t0;
-        step.record(step_ns);
-        let item = LogItem {
-            record,
-            timing: TickTiming {
-                tick: k,
-                lateness_ns: late,
-                round_trip_ns: rt_ns,
-                compute_ns: cmp_ns,
-                step_ns,
-                miss: !on_time,
-                safe_stop,
-            },
-        };
-        match tx.try_send(item) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                counts.log_drops += 1
-            }
-        }
-        counts.ticks += 1;
-        if k == 0 {
-            allocs_before = alloc_count::this_thread();
-            pool_before = alloc_count::pool_allocations();
-        }
-        if let Err(d) = advanced {
-            status = Status::Diverged(d);
-            break;
-        }
-        next += period;
-        // SIGINT or SIGTERM: stop at this tick boundary; the log and the reports follow.
-        if rt::stop_requested() {
-            interrupted = Some(k);
-            break;
-        }
-    }
-    let sc_counts = guard.state().counts;
-    counts.safe_stops = sc_counts.safe_stops;
-    counts.rearms = sc_counts.rearms;
-    counts.safe_stop_ticks = sc_counts.safe_stop_ticks;
-    let loop_allocations = alloc_count::this_thread().saturating_sub(allocs_before);
-    let pool_allocations = alloc_count::pool_allocations() - pool_before;
-    alloc_count::use_pool(false);
-
-    // Tell the controller the run is over (a few times: a sample can be missed while it exits).
-    let end = PlantState::new(
-        counts.ticks,
-        now_ns(),
-        arm_id,
-        opts.token,
-        &plant
-            .measure()
-            .unwrap_or(armloop_shared::Measurement::zeros()),
-        PlantState::END,
-    );
-    for _ in 0..3 {
-        let _ = ports.publish(end);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    drop(tx);
-    let mut sink = logger
-        .join()
-        .map_err(|_| "log thread panicked".to_string())??;
-    if let Some(k) = interrupted {
-        sink.interrupted(format!("by a signal after tick {k}"));
-    }
+    };
     let summary = sink
-        .finish(status, Some(SafetyReport::of(guard.state())))
+        .finish(status, Some(SafetyReport::of(&state.safety)))
         .map_err(|e| format!("writing {}: {e}", out.display()))?;
+    if let PlantEnd::Link(e) = end {
+        return Err(e);
+    }
 
+    let st = &state.stats;
+    let cfg = engine.config();
     let (u, s) = rt::cpu_time_ns();
-    // "ok", "diverged at …" or "safe stop at …: cause", as the summary says.
-    let status_text = summary.status.clone();
     let report = PlantReport {
         name: sc.name.clone(),
-        status: status_text,
-        period_us: period as f64 / 1e3,
-        deadline_us: deadline as f64 / 1e3,
-        counts,
-        miss_rate: counts.misses as f64 / counts.ticks.max(1) as f64,
-        min_success_rate: success.min,
-        lateness: lateness.percentiles(),
-        round_trip: round_trip.percentiles(),
-        compute: compute.percentiles(),
-        plant_step: step.percentiles(),
-        miss_ticks,
+        // "ok", "diverged at …" or "safe stop at …: cause", as the summary says.
+        status: summary.status.clone(),
+        period_us: cfg.period_ns as f64 / 1e3,
+        deadline_us: cfg.deadline_ns as f64 / 1e3,
+        counts: st.counts,
+        miss_rate: st.counts.misses as f64 / st.counts.ticks.max(1) as f64,
+        min_success_rate: st.success.min,
+        settings: opts.rt.describe(),
+        timer_slack_ns: slack,
+        lateness: st.wake.percentiles(),
+        send_lateness: st.send.percentiles(),
+        guard: st.guard.percentiles(),
+        spin_share: st.spin_ns as f64 / wall.max(1) as f64,
+        cpu_share: (u + s) as f64 / wall.max(1) as f64,
+        switches_per_tick: switches,
+        round_trip: st.round_trip.percentiles(),
+        compute: st.compute.percentiles(),
+        plant_step: st.step.percentiles(),
+        miss_ticks: st.miss_ticks.to_vec(),
         cpu_s: [u as f64 / 1e9, s as f64 / 1e9],
-        loop_allocations,
-        pool_allocations,
+        loop_allocations: st.loop_allocations,
+        pool_allocations: st.pool_allocations,
         pool_exhausted: alloc_count::pool_exhausted(),
         warnings,
-        lateness_buckets: lateness.buckets(),
-        round_trip_buckets: round_trip.buckets(),
+        lateness_buckets: st.wake.buckets(),
+        round_trip_buckets: st.round_trip.buckets(),
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("timing.json"), json).map_err(|e| e.to_string())?;
