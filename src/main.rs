@@ -2,6 +2,7 @@
 use armloop::ipc::controller_proc::{self, ControllerOptions, Wait};
 use armloop::ipc::launcher::{self, RunOptions};
 use armloop::ipc::plant_proc::{self, PlantOptions};
+use armloop::ipc::socket::Transport;
 use armloop::{paper_cases, report, sim, Scenario};
 use armloop_rt::os::RtOptions;
 use clap::{Args, Parser, Subcommand};
@@ -27,6 +28,31 @@ struct RtArgs {
     /// Keep the kernel's default timer slack (50 µs) instead of 1 ns.
     #[arg(long)]
     default_slack: bool,
+}
+
+/// Real-time settings of a benchmark's loops.
+#[derive(Args, Clone, Debug)]
+struct BenchRt {
+    /// SCHED_FIFO priority for both loops.
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    fifo: Option<i32>,
+    /// mlockall in both processes.
+    #[arg(long)]
+    mlockall: bool,
+}
+
+/// The transport of a loop process.
+#[derive(Args, Clone, Debug)]
+struct LinkArgs {
+    /// Transport.
+    #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+    transport: Transport,
+    /// Socket transports: this process's address (UDP host:port, or a Unix socket path).
+    #[arg(long, default_value = "")]
+    bind: String,
+    /// Socket transports: the other process's address.
+    #[arg(long, default_value = "")]
+    peer: String,
 }
 
 impl RtArgs {
@@ -95,6 +121,9 @@ enum Command {
         /// Keep the kernel's default timer slack (50 µs) in both loops and the floor.
         #[arg(long)]
         default_slack: bool,
+        /// Transport between the two processes.
+        #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+        transport: Transport,
     },
     /// The plant process (started by `run`).
     Plant {
@@ -111,6 +140,8 @@ enum Command {
         connect_timeout: f64,
         #[command(flatten)]
         rt: RtArgs,
+        #[command(flatten)]
+        link: LinkArgs,
     },
     /// The controller process (started by `run`).
     Controller {
@@ -134,6 +165,8 @@ enum Command {
         plant_timeout: f64,
         #[command(flatten)]
         rt: RtArgs,
+        #[command(flatten)]
+        link: LinkArgs,
     },
     /// Measure the kernel's periodic wake-up lateness (like cyclictest).
     Floor {
@@ -153,21 +186,6 @@ enum Command {
     Bench {
         #[command(subcommand)]
         what: BenchCommand,
-    },
-    /// The answering side of a socket benchmark (started by `bench ipc`).
-    #[command(hide = true)]
-    Echo {
-        scenario: PathBuf,
-        #[arg(long, value_enum)]
-        socket: armloop::ipc::bench::Socket,
-        #[arg(long)]
-        bind: String,
-        #[arg(long)]
-        peer: String,
-        #[arg(long)]
-        cpu: Option<usize>,
-        #[arg(long)]
-        poll: bool,
     },
     /// Read a serial arm from a URDF and print what was read (joints, axes, masses, limits,
     /// M at q = 0), or with --rust the chain as Rust consts for firmware.
@@ -242,7 +260,7 @@ fn load(path: &Path) -> Option<Scenario> {
 
 #[derive(Subcommand)]
 enum BenchCommand {
-    /// Round trip over iceoryx2 (each wait strategy), UDP loopback and a Unix datagram socket.
+    /// The loop over iceoryx2, UDP loopback and a Unix datagram socket, each wait strategy.
     Ipc {
         /// Scenario (rate, deadline, controller).
         #[arg(default_value = "scenarios/default.toml")]
@@ -253,8 +271,10 @@ enum BenchCommand {
         /// Output directory.
         #[arg(long, default_value = "out/bench-ipc")]
         out: PathBuf,
+        #[command(flatten)]
+        rt: BenchRt,
     },
-    /// Miss rate against the floor at 1, 2, 5, 10 and 20 kHz.
+    /// Miss rate against the floor at 1, 2, 5, 10 and 20 kHz, hybrid and poll.
     Rate {
         /// Scenario (controller, trajectory).
         #[arg(default_value = "scenarios/default.toml")]
@@ -265,6 +285,8 @@ enum BenchCommand {
         /// Output directory.
         #[arg(long, default_value = "out/bench-rate")]
         out: PathBuf,
+        #[command(flatten)]
+        rt: BenchRt,
     },
 }
 
@@ -284,23 +306,30 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Bench { what } => {
-            let (path, out, ipc, seconds) = match &what {
+            let (path, out, ipc, seconds, b) = match &what {
                 BenchCommand::Ipc {
                     scenario,
                     seconds,
                     out,
-                } => (scenario, out, true, *seconds),
+                    rt,
+                } => (scenario, out, true, *seconds, rt),
                 BenchCommand::Rate {
                     scenario,
                     seconds,
                     out,
-                } => (scenario, out, false, *seconds),
+                    rt,
+                } => (scenario, out, false, *seconds, rt),
             };
+            let settings = armloop::ipc::bench::BenchSettings {
+                fifo_priority: b.fifo,
+                mlockall: b.mlockall,
+            };
+            println!("{}\n", settings.describe());
             let Some(sc) = load(path) else {
                 return ExitCode::from(2);
             };
             let result = if ipc {
-                armloop::ipc::bench::bench_ipc(path, &sc, seconds, out).map(|rows| {
+                armloop::ipc::bench::bench_ipc(&sc, seconds, settings, out).map(|rows| {
                     let _ = std::fs::write(
                         out.join("bench-ipc.json"),
                         serde_json::to_string_pretty(&rows).unwrap_or_default(),
@@ -308,7 +337,7 @@ fn main() -> ExitCode {
                     armloop::ipc::bench::format_ipc(&rows)
                 })
             } else {
-                armloop::ipc::bench::bench_rate(&sc, seconds, out).map(|rows| {
+                armloop::ipc::bench::bench_rate(&sc, seconds, settings, out).map(|rows| {
                     let _ = std::fs::write(
                         out.join("bench-rate.json"),
                         serde_json::to_string_pretty(&rows).unwrap_or_default(),
@@ -327,25 +356,6 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Echo {
-            scenario,
-            socket,
-            bind,
-            peer,
-            cpu,
-            poll,
-        } => {
-            let Some(sc) = load(&scenario) else {
-                return ExitCode::from(2);
-            };
-            match armloop::ipc::bench::echo(&sc, socket, &bind, &peer, cpu, poll) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("echo: error: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
         Command::Run {
             scenario,
             out,
@@ -356,6 +366,7 @@ fn main() -> ExitCode {
             strict,
             no_floor,
             default_slack,
+            transport,
         } => {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
@@ -369,6 +380,7 @@ fn main() -> ExitCode {
                 strict,
                 floor: !no_floor,
                 default_slack,
+                transport,
             };
             match launcher::run(&scenario, &sc, &opts, &out) {
                 Ok(r) => {
@@ -394,6 +406,7 @@ fn main() -> ExitCode {
             out,
             connect_timeout,
             rt,
+            link,
         } => {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
@@ -410,6 +423,9 @@ fn main() -> ExitCode {
                 service,
                 rt: rt.options(),
                 connect_timeout,
+                transport: link.transport,
+                bind: link.bind,
+                peer: link.peer,
             };
             match plant_proc::run(&sc, &opts, &out) {
                 Ok(r) => {
@@ -437,6 +453,7 @@ fn main() -> ExitCode {
             guard_us,
             plant_timeout,
             rt,
+            link,
         } => {
             let Some(sc) = load(&scenario) else {
                 return ExitCode::from(2);
@@ -455,6 +472,9 @@ fn main() -> ExitCode {
                 guard_us,
                 plant_timeout,
                 rt: rt.options(),
+                transport: link.transport,
+                bind: link.bind,
+                peer: link.peer,
             };
             match controller_proc::run(&sc, &opts, &out) {
                 Ok(r) => {

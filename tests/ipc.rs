@@ -229,6 +229,11 @@ fn both_processes_log_every_tick_without_allocating() {
 /// `sc` run over iceoryx2 and offline: the two `log.csv` agree to the bit until the first
 /// missed tick (a miss holds the previous torque, so the logs part exactly there).
 fn run_matches_sim(dir: &Path, sc: &Path) {
+    run_matches_sim_over(dir, sc, "iceoryx2");
+}
+
+/// The same check over `transport`: one test body for every transport the loop runs on.
+fn run_matches_sim_over(dir: &Path, sc: &Path, transport: &str) {
     let run_out = dir.join("run");
     let sim_out = dir.join("sim");
     let o = output(&[
@@ -239,6 +244,8 @@ fn run_matches_sim(dir: &Path, sc: &Path) {
         "--wait",
         "poll",
         "--no-floor",
+        "--transport",
+        transport,
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = output(&[
@@ -295,6 +302,22 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
     // A whole period of deadline and a polling controller: misses are rare, but allowed.
     let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
     run_matches_sim(dir.path(), &sc);
+}
+
+#[test]
+fn every_transport_runs_the_loop_bit_identical_to_sim_until_the_first_miss() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for transport in ["udp", "unix"] {
+        let dir = tempfile::tempdir().unwrap();
+        let sc = scenario(dir.path(), 1.0, "[realtime]\ndeadline = 1.0\n");
+        run_matches_sim_over(dir.path(), &sc, transport);
+        let t = json(&dir.path().join("run/timing.json"));
+        check_accounting(&t, 1000);
+        assert_eq!(t["loop_allocations"], 0, "{transport}: {t}");
+        let c = json(&dir.path().join("run/controller.json"));
+        assert_eq!(c["loop_allocations"], 0, "{transport}: {c}");
+        assert_eq!(c["exit"], "plant ended the run", "{transport}");
+    }
 }
 
 #[test]

@@ -270,6 +270,30 @@ pub fn context_switches() -> Option<(u64, u64)> {
     ))
 }
 
+/// Waits until `fd` is readable or `timeout_ns` passed (`poll(2)`); true when readable.
+pub fn wait_readable(fd: std::os::fd::RawFd, timeout_ns: u64) -> io::Result<bool> {
+    let mut p = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ms = libc::c_int::try_from(timeout_ns.div_ceil(1_000_000)).unwrap_or(libc::c_int::MAX);
+    // SAFETY: `p` is one valid pollfd that outlives the call, and nfds is 1.
+    let r = unsafe { libc::poll(&mut p, 1, ms) };
+    match r {
+        r if r > 0 => Ok(true),
+        0 => Ok(false),
+        _ => {
+            let e = io::Error::last_os_error();
+            if e.kind() == io::ErrorKind::Interrupted {
+                Ok(false)
+            } else {
+                Err(e)
+            }
+        }
+    }
+}
+
 /// mlockall(MCL_CURRENT | MCL_FUTURE).
 pub fn lock_memory() -> io::Result<()> {
     // SAFETY: mlockall takes flags only and touches no memory of ours.

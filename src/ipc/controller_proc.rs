@@ -31,6 +31,12 @@ pub struct ControllerOptions {
     pub rt: RtOptions,
     /// The run's token (from `ARMLOOP_RUN_TOKEN`).
     pub token: u64,
+    /// The transport.
+    pub transport: super::socket::Transport,
+    /// Socket: this process's address.
+    pub bind: String,
+    /// Socket: the plant's address.
+    pub peer: String,
 }
 
 /// What `controller.json` holds.
@@ -201,9 +207,19 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     opts: &ControllerOptions,
     out: &Path,
 ) -> Result<ControllerReport, String> {
+    use super::socket::{Socket, SocketController, Transport};
     rt::stop_flag();
-    let (_node, services) = super::start("controller", &opts.service)?;
-    let mut ports =
-        services.controller_ports_within(Duration::from_secs(5), opts.wait == Wait::Event)?;
-    run_on::<T, A, _, N, D>(sc, arms, opts, &mut ports, out)
+    match opts.transport {
+        Transport::Iceoryx2 => {
+            let (_node, services) = super::start("controller", &opts.service)?;
+            let mut ports = services
+                .controller_ports_within(Duration::from_secs(5), opts.wait == Wait::Event)?;
+            run_on::<T, A, _, N, D>(sc, arms, opts, &mut ports, out)
+        }
+        kind => {
+            let socket = Socket::open(kind, &opts.bind, &opts.peer)?;
+            let mut link = SocketController::connect(socket, &opts.peer, opts.token, 10.0)?;
+            run_on::<T, A, _, N, D>(sc, arms, opts, &mut link, out)
+        }
+    }
 }

@@ -25,6 +25,8 @@ pub struct RunOptions {
     pub floor: bool,
     /// Keep the kernel's default timer slack (50 µs) instead of 1 ns.
     pub default_slack: bool,
+    /// The transport between the two processes.
+    pub transport: super::socket::Transport,
 }
 
 impl RunOptions {
@@ -97,6 +99,44 @@ fn rt_args(o: &RunOptions, cpu: Option<usize>) -> Vec<String> {
     a
 }
 
+/// The transport arguments of the plant and the controller: for a socket, an address each
+/// (UDP: two free loopback ports; Unix: two paths in the temporary directory).
+fn link_args(t: super::socket::Transport, prefix: &str) -> Result<[Vec<String>; 2], String> {
+    use super::socket::Transport;
+    let (a, b) = match t {
+        Transport::Iceoryx2 => return Ok([Vec::new(), Vec::new()]),
+        Transport::Udp => {
+            let free = || -> Result<String, String> {
+                let s = std::net::UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+                Ok(s.local_addr().map_err(|e| e.to_string())?.to_string())
+            };
+            (free()?, free()?)
+        }
+        Transport::Unix => {
+            let tag = prefix.replace('/', "-");
+            let d = std::env::temp_dir();
+            let p = |who: &str| {
+                d.join(format!("{tag}-{who}.sock"))
+                    .to_string_lossy()
+                    .into_owned()
+            };
+            (p("plant"), p("controller"))
+        }
+    };
+    let name = format!("{t:?}").to_lowercase();
+    let args = |me: &str, peer: &str| {
+        vec![
+            "--transport".to_string(),
+            name.clone(),
+            "--bind".into(),
+            me.to_string(),
+            "--peer".into(),
+            peer.to_string(),
+        ]
+    };
+    Ok([args(&a, &b), args(&b, &a)])
+}
+
 /// A service prefix no other run uses: the launcher's pid and the monotonic clock.
 pub fn unique_prefix() -> String {
     format!("armloop/{}-{}", std::process::id(), now_ns())
@@ -137,6 +177,7 @@ pub fn run(
         (None, None)
     };
     let sc_path = scenario.to_string_lossy().into_owned();
+    let [plant_link, ctl_link] = link_args(o.transport, &prefix)?;
     let out_s = out.to_string_lossy().into_owned();
 
     let mut ctl_args = vec![
@@ -150,6 +191,7 @@ pub fn run(
         format!("{:?}", o.wait).to_lowercase(),
     ];
     ctl_args.extend(rt_args(o, ctl_cpu));
+    ctl_args.extend(ctl_link);
     // Whatever fails from here on, run.json says what happened.
     let fail = |what: String, children: [String; 2]| -> String {
         let failure = RunFailure {
@@ -199,6 +241,7 @@ pub fn run(
         out_s,
     ];
     plant_args.extend(rt_args(o, plant_cpu));
+    plant_args.extend(plant_link);
     let mut plant = match spawn(&plant_args, token) {
         Ok(p) => p,
         Err(e) => {

@@ -21,6 +21,7 @@ pub mod bench;
 pub mod controller_proc;
 pub mod launcher;
 pub mod plant_proc;
+pub mod socket;
 
 use armloop_rt::link::{ControllerLink, Incoming, LinkError, PlantLink};
 use armloop_shared::msg::{PlantState, TorqueCommand};

@@ -14,7 +14,7 @@ use crate::report::{LogSink, Row, SafetyReport};
 use crate::scenario::Scenario;
 use armloop_plant::{Divergence, Plant, Status, TickOutput, TickRecord};
 use armloop_rt::alloc_count;
-use armloop_rt::link::Monotonic;
+use armloop_rt::link::{Monotonic, PlantLink};
 use armloop_rt::os::{self as rt, now_ns, RtOptions};
 use armloop_rt::plant_loop::{Arm, PlantEnd, PlantLoop, PlantLoopConfig, TickLog};
 use armloop_rt::ring::LogRing;
@@ -36,6 +36,12 @@ pub struct PlantOptions {
     pub connect_timeout: f64,
     /// The run's token (from `ARMLOOP_RUN_TOKEN`).
     pub token: u64,
+    /// The transport, and for a socket its own address and the controller's.
+    pub transport: super::socket::Transport,
+    /// Socket: this process's address.
+    pub bind: String,
+    /// Socket: the controller's address.
+    pub peer: String,
 }
 
 /// What `timing.json` holds.
@@ -166,25 +172,46 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
     opts: &PlantOptions,
     out: &Path,
 ) -> Result<PlantReport, String> {
+    use super::socket::{Socket, SocketPlant, Transport};
     rt::stop_flag();
-    let (_node, services) = super::start("plant", &opts.service)?;
-    let ports = services.plant_ports()?;
-    let engine = loop_config(sc, arms, opts.token)?;
-    let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
-    while !services.controller_connected() {
-        if rt::stop_requested() {
-            return Err("interrupted by a signal before a controller connected".into());
+    match opts.transport {
+        Transport::Iceoryx2 => {
+            let (_node, services) = super::start("plant", &opts.service)?;
+            let ports = services.plant_ports()?;
+            let connect_deadline = now_ns() + (opts.connect_timeout * 1e9) as u64;
+            while !services.controller_connected() {
+                if rt::stop_requested() {
+                    return Err("interrupted by a signal before a controller connected".into());
+                }
+                if now_ns() > connect_deadline {
+                    return Err(format!(
+                        "no controller connected to `{}` within {} s",
+                        opts.service, opts.connect_timeout
+                    ));
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            let mut link = super::IoxPlant::new(ports, &services);
+            run_on(sc, arms, opts, &mut link, out)
         }
-        if now_ns() > connect_deadline {
-            return Err(format!(
-                "no controller connected to `{}` within {} s",
-                opts.service, opts.connect_timeout
-            ));
+        kind => {
+            let socket = Socket::open(kind, &opts.bind, &opts.peer)?;
+            let mut link =
+                SocketPlant::connect(socket, &opts.peer, opts.token, opts.connect_timeout)?;
+            run_on(sc, arms, opts, &mut link, out)
         }
-        std::thread::sleep(std::time::Duration::from_millis(1));
     }
-    let mut link = super::IoxPlant::new(ports, &services);
+}
 
+/// Runs the plant on `link` (any transport, connected) and writes its logs and reports.
+pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    opts: &PlantOptions,
+    link: &mut L,
+    out: &Path,
+) -> Result<PlantReport, String> {
+    let engine = loop_config(sc, arms, opts.token)?;
     let (n, d) = sc.dims();
     let mut sink = LogSink::create(out, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", out.display()))?;
@@ -257,7 +284,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
             let t0 = now_ns();
             let end = engine.run(
                 &mut state,
-                &mut link,
+                link,
                 &mut Monotonic,
                 &mut arm,
                 &mut tx,
@@ -273,7 +300,7 @@ fn run_typed<A: ArmModel<N, D>, const N: usize, const D: usize>(
                     });
             let _ = alloc_count::use_pool(false);
             let last = arm.measure().unwrap_or(Measurement::zeros());
-            engine.finish(&state, &mut link, &mut Monotonic, &last);
+            engine.finish(&state, link, &mut Monotonic, &last);
             Ok((end, warnings, switches, wall, slack))
         })();
         done.store(true, Ordering::Release);
