@@ -17,7 +17,7 @@ use armloop_rt::alloc_count;
 use armloop_rt::link::{Monotonic, PlantLink};
 use armloop_rt::os::{self as rt, now_ns, RtOptions};
 use armloop_rt::plant_loop::{Arm, PlantEnd, PlantLoop, PlantLoopConfig, TickLog};
-use armloop_rt::ring::LogRing;
+use armloop_rt::ring::{LogConsumer, LogRing};
 use armloop_rt::timing::{Counts, Percentiles};
 use armloop_rt::wait::GuardConfig;
 use armloop_shared::{Measurement, SVector};
@@ -104,9 +104,11 @@ pub struct PlantReport {
 }
 
 /// The scenario's simulated arm, as the loop engine sees it.
-struct SimArm<A, const N: usize, const D: usize> {
-    plant: Plant<f64, A, N, D>,
-    arm: A,
+pub struct SimArm<A, const N: usize, const D: usize> {
+    /// The simulator.
+    pub plant: Plant<f64, A, N, D>,
+    /// Its arm model (gravity for the safe stop).
+    pub arm: A,
 }
 
 impl<A: ArmModel<N, D>, const N: usize, const D: usize> Arm<N, D> for SimArm<A, N, D> {
@@ -122,6 +124,61 @@ impl<A: ArmModel<N, D>, const N: usize, const D: usize> Arm<N, D> for SimArm<A, 
     #[inline]
     fn advance(&mut self, tau: &SVector<f64, N>) -> Result<(), Divergence> {
         self.plant.advance(tau)
+    }
+}
+
+/// The log writer: drains `rx` into `sink` (log.csv, summary, plot) and `ticks_csv` (every
+/// `every`-th row, as log.csv keeps them) as the run goes, flushing every 1 000 rows, until
+/// `done` is set and the ring is empty. It sleeps 1 ms when the ring is empty: a thread that
+/// is not the loop's, which the loop never waits for.
+pub fn write_log<const N: usize, const D: usize, W: std::io::Write>(
+    rx: &mut LogConsumer<'_, TickLog<N, D>>,
+    sink: &mut LogSink,
+    ticks_csv: &mut csv::Writer<W>,
+    every: u64,
+    done: &AtomicBool,
+) -> Result<(), String> {
+    let every = every.max(1);
+    let mut error = None;
+    loop {
+        let Some(item) = rx.pop() else {
+            if done.load(Ordering::Acquire) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+            continue;
+        };
+        let keep = sink.rows() % every == 0;
+        let record = TickRecord {
+            k: item.k,
+            meas: item.meas,
+            out: TickOutput {
+                tau: item.tau,
+                flags: item.flags,
+                reference: item.reference,
+            },
+        };
+        let r = sink.push(&Row::of(&record)).and_then(|()| {
+            if keep {
+                ticks_csv
+                    .serialize(item.timing)
+                    .map_err(std::io::Error::other)
+            } else {
+                Ok(())
+            }
+        });
+        if let Err(e) = r {
+            error.get_or_insert(e);
+        }
+        if sink.rows() % 1000 == 0 {
+            let _ = sink.flush();
+            let _ = ticks_csv.flush();
+        }
+    }
+    ticks_csv.flush().map_err(|e| e.to_string())?;
+    match error {
+        Some(e) => Err(format!("writing the log: {e}")),
+        None => Ok(()),
     }
 }
 
@@ -233,48 +290,8 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
             for w in rt::helper_thread(loop_cpu) {
                 eprintln!("plant: log writer: {w}");
             }
-            let mut error = None;
-            loop {
-                let Some(item) = rx.pop() else {
-                    if done.load(Ordering::Acquire) {
-                        break;
-                    }
-                    std::thread::sleep(std::time::Duration::from_millis(1));
-                    continue;
-                };
-                // ticks.csv keeps the rows log.csv keeps (every `log_every`-th), joined by row.
-                let keep = sink.rows() % every == 0;
-                let record = TickRecord {
-                    k: item.k,
-                    meas: item.meas,
-                    out: TickOutput {
-                        tau: item.tau,
-                        flags: item.flags,
-                        reference: item.reference,
-                    },
-                };
-                let r = sink.push(&Row::of(&record)).and_then(|()| {
-                    if keep {
-                        ticks_csv
-                            .serialize(item.timing)
-                            .map_err(std::io::Error::other)
-                    } else {
-                        Ok(())
-                    }
-                });
-                if let Err(e) = r {
-                    error.get_or_insert(e);
-                }
-                if sink.rows() % 1000 == 0 {
-                    let _ = sink.flush();
-                    let _ = ticks_csv.flush();
-                }
-            }
-            ticks_csv.flush().map_err(|e| e.to_string())?;
-            match error {
-                Some(e) => Err(format!("writing the log: {e}")),
-                None => Ok(sink),
-            }
+            write_log(&mut rx, &mut sink, &mut ticks_csv, every, &done)?;
+            Ok(sink)
         });
         let result = (|| -> Result<_, String> {
             let warnings = super::apply_rt("plant", &opts.rt)?;
