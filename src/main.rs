@@ -45,7 +45,7 @@ struct BenchRt {
 #[derive(Args, Clone, Debug)]
 struct LinkArgs {
     /// Transport.
-    #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+    #[arg(long, default_value = "iceoryx2")]
     transport: Transport,
     /// Socket transports: this process's address (UDP host:port, or a Unix socket path).
     #[arg(long, default_value = "")]
@@ -122,7 +122,7 @@ enum Command {
         #[arg(long)]
         default_slack: bool,
         /// Transport between the two processes.
-        #[arg(long, value_enum, default_value_t = Transport::Iceoryx2)]
+        #[arg(long, default_value = "iceoryx2")]
         transport: Transport,
     },
     /// The plant process (started by `run`).

@@ -20,7 +20,7 @@ use std::os::fd::{AsRawFd, RawFd};
 use std::os::unix::net::UnixDatagram;
 
 /// The transport of a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Transport {
     /// iceoryx2 shared memory.
@@ -29,6 +29,18 @@ pub enum Transport {
     Udp,
     /// A Unix datagram socket.
     Unix,
+}
+
+impl core::str::FromStr for Transport {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "iceoryx2" => Ok(Self::Iceoryx2),
+            "udp" => Ok(Self::Udp),
+            "unix" => Ok(Self::Unix),
+            _ => Err(format!("`{s}`: expected iceoryx2, udp or unix")),
+        }
+    }
 }
 
 /// The sequence number of the controller's hello.
