@@ -270,6 +270,36 @@ pub fn context_switches() -> Option<(u64, u64)> {
     ))
 }
 
+/// The kernel's real-time throttle: (`sched_rt_runtime_us`, `sched_rt_period_us`); a runtime
+/// of -1 means no throttle.
+pub fn rt_throttle() -> Option<(i64, i64)> {
+    let read = |f: &str| -> Option<i64> {
+        std::fs::read_to_string(format!("/proc/sys/kernel/{f}"))
+            .ok()?
+            .trim()
+            .parse()
+            .ok()
+    };
+    Some((read("sched_rt_runtime_us")?, read("sched_rt_period_us")?))
+}
+
+/// A warning for a thread that will busy-wait without end under SCHED_FIFO while the kernel
+/// throttles real-time threads: each period it is stopped for what exceeds the runtime (on a
+/// default kernel 50 ms of each second), which a loop sees as an outage.
+pub fn throttle_warning(opts: &RtOptions) -> Option<String> {
+    opts.fifo_priority?;
+    match rt_throttle()? {
+        (runtime, period) if runtime >= 0 && runtime < period => Some(format!(
+            "a busy-waiting SCHED_FIFO thread is throttled for {} ms of every {} ms \
+             (/proc/sys/kernel/sched_rt_runtime_us = {runtime}): expect an outage a period; \
+             set it to -1, or use the hybrid wait",
+            (period - runtime) / 1000,
+            period / 1000
+        )),
+        _ => None,
+    }
+}
+
 /// Waits until `fd` is readable or `timeout_ns` passed (`poll(2)`); true when readable.
 pub fn wait_readable(fd: std::os::fd::RawFd, timeout_ns: u64) -> io::Result<bool> {
     let mut p = libc::pollfd {

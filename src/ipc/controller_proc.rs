@@ -132,7 +132,13 @@ pub fn run_on<T: Real, A: ArmModel<N, D>, L: ControllerLink, const N: usize, con
     let cfg = loop_config(sc, arms, opts);
     let arm_id = cfg.arm_id;
     let mut s = cfg.state();
-    let warnings = super::apply_rt("controller", &opts.rt)?;
+    let mut warnings = super::apply_rt("controller", &opts.rt)?;
+    if opts.wait == Wait::Poll {
+        if let Some(w) = rt::throttle_warning(&opts.rt) {
+            eprintln!("controller: warning: {w}");
+            warnings.push(w);
+        }
+    }
     alloc_count::use_pool(true).map_err(|e| e.to_string())?;
     let t0 = rt::now_ns();
     let end = cfg.run(
