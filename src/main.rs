@@ -80,6 +80,87 @@ struct Cli {
     command: Command,
 }
 
+/// Arguments of `armloop run`.
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Output directory (default: out/<scenario name>-run).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Controller wait strategy.
+    #[arg(long, default_value = "hybrid")]
+    wait: Wait,
+    /// SCHED_FIFO priority for both loops.
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+    fifo: Option<i32>,
+    /// mlockall in both processes.
+    #[arg(long)]
+    mlockall: bool,
+    /// Do not pin the processes to CPUs.
+    #[arg(long)]
+    no_pin: bool,
+    /// Fail, instead of warning, when a real-time setting is not permitted.
+    #[arg(long)]
+    strict: bool,
+    /// Do not measure the kernel's floor before the loop.
+    #[arg(long)]
+    no_floor: bool,
+    /// Keep the kernel's default timer slack (50 µs) in both loops and the floor.
+    #[arg(long)]
+    default_slack: bool,
+    /// Transport between the two processes.
+    #[arg(long, default_value = "iceoryx2")]
+    transport: Transport,
+}
+
+/// Arguments of `armloop plant`.
+#[derive(Args)]
+struct PlantArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Service prefix shared with the controller.
+    #[arg(long)]
+    service: String,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seconds to wait for a controller to connect (0 < s <= 3600).
+    #[arg(long, default_value_t = 10.0, value_parser = seconds, allow_negative_numbers = true)]
+    connect_timeout: f64,
+    #[command(flatten)]
+    rt: RtArgs,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
+/// Arguments of `armloop controller`.
+#[derive(Args)]
+struct ControllerArgs {
+    /// Scenario file (TOML).
+    scenario: PathBuf,
+    /// Service prefix shared with the plant.
+    #[arg(long)]
+    service: String,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Wait strategy.
+    #[arg(long, default_value = "hybrid")]
+    wait: Wait,
+    /// Hybrid: wake at least this many µs before the expected sample (the guard adapts
+    /// above it to the wake-ups' 99th percentile, up to half a period; at most 1 s).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
+    guard_us: u64,
+    /// Exit when no state arrives for this many seconds (0 < s <= 3600).
+    #[arg(long, default_value_t = 1.0, value_parser = seconds, allow_negative_numbers = true)]
+    plant_timeout: f64,
+    #[command(flatten)]
+    rt: RtArgs,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Simulate a scenario offline (plant and controller in one process).
@@ -93,81 +174,13 @@ enum Command {
         #[arg(long)]
         paper: bool,
     },
-    /// Run plant and controller as two processes over iceoryx2 and print the timing report.
-    Run {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Output directory (default: out/<scenario name>-run).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Controller wait strategy.
-        #[arg(long, default_value = "hybrid")]
-        wait: Wait,
-        /// SCHED_FIFO priority for both loops.
-        #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
-        fifo: Option<i32>,
-        /// mlockall in both processes.
-        #[arg(long)]
-        mlockall: bool,
-        /// Do not pin the processes to CPUs.
-        #[arg(long)]
-        no_pin: bool,
-        /// Fail, instead of warning, when a real-time setting is not permitted.
-        #[arg(long)]
-        strict: bool,
-        /// Do not measure the kernel's floor before the loop.
-        #[arg(long)]
-        no_floor: bool,
-        /// Keep the kernel's default timer slack (50 µs) in both loops and the floor.
-        #[arg(long)]
-        default_slack: bool,
-        /// Transport between the two processes.
-        #[arg(long, default_value = "iceoryx2")]
-        transport: Transport,
-    },
+    /// Run plant and controller as two processes (over iceoryx2, UDP or a Unix socket) and
+    /// print the timing report.
+    Run(RunArgs),
     /// The plant process (started by `run`).
-    Plant {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Service prefix shared with the controller.
-        #[arg(long)]
-        service: String,
-        /// Output directory.
-        #[arg(long)]
-        out: PathBuf,
-        /// Seconds to wait for a controller to connect (0 < s <= 3600).
-        #[arg(long, default_value_t = 10.0, value_parser = seconds, allow_negative_numbers = true)]
-        connect_timeout: f64,
-        #[command(flatten)]
-        rt: RtArgs,
-        #[command(flatten)]
-        link: LinkArgs,
-    },
+    Plant(PlantArgs),
     /// The controller process (started by `run`).
-    Controller {
-        /// Scenario file (TOML).
-        scenario: PathBuf,
-        /// Service prefix shared with the plant.
-        #[arg(long)]
-        service: String,
-        /// Output directory.
-        #[arg(long)]
-        out: PathBuf,
-        /// Wait strategy.
-        #[arg(long, default_value = "hybrid")]
-        wait: Wait,
-        /// Hybrid: wake at least this many µs before the expected sample (the guard adapts
-        /// above it to the wake-ups' 99th percentile, up to half a period; at most 1 s).
-        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
-        guard_us: u64,
-        /// Exit when no state arrives for this many seconds (0 < s <= 3600).
-        #[arg(long, default_value_t = 1.0, value_parser = seconds, allow_negative_numbers = true)]
-        plant_timeout: f64,
-        #[command(flatten)]
-        rt: RtArgs,
-        #[command(flatten)]
-        link: LinkArgs,
-    },
+    Controller(ControllerArgs),
     /// Measure the kernel's periodic wake-up lateness (like cyclictest).
     Floor {
         /// Period, µs (1 to 1 000 000).
@@ -356,137 +369,9 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Command::Run {
-            scenario,
-            out,
-            wait,
-            fifo,
-            mlockall,
-            no_pin,
-            strict,
-            no_floor,
-            default_slack,
-            transport,
-        } => {
-            let Some(sc) = load(&scenario) else {
-                return ExitCode::from(2);
-            };
-            let out = out.unwrap_or_else(|| launcher::default_out(&sc));
-            let opts = RunOptions {
-                wait,
-                fifo_priority: fifo,
-                mlockall,
-                pin: !no_pin,
-                strict,
-                floor: !no_floor,
-                default_slack,
-                transport,
-            };
-            match launcher::run(&scenario, &sc, &opts, &out) {
-                Ok(r) => {
-                    print!("{}", launcher::format_report(&r));
-                    println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
-                    if r.interrupted {
-                        ExitCode::from(130) // as a shell reports a run stopped by SIGINT
-                    } else if r.exit_codes == [0, 0] {
-                        ExitCode::SUCCESS
-                    } else {
-                        ExitCode::from(1)
-                    }
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
-        Command::Plant {
-            scenario,
-            service,
-            out,
-            connect_timeout,
-            rt,
-            link,
-        } => {
-            let Some(sc) = load(&scenario) else {
-                return ExitCode::from(2);
-            };
-            let token = match armloop::ipc::run_token_from_env() {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let opts = PlantOptions {
-                token,
-                service,
-                rt: rt.options(),
-                connect_timeout,
-                transport: link.transport,
-                bind: link.bind,
-                peer: link.peer,
-            };
-            match plant_proc::run(&sc, &opts, &out) {
-                Ok(r) => {
-                    println!(
-                        "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
-                        r.status,
-                        r.counts.ticks,
-                        r.counts.misses,
-                        r.counts.safe_stops,
-                        r.counts.rearms
-                    );
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("plant: error: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
-        Command::Controller {
-            scenario,
-            service,
-            out,
-            wait,
-            guard_us,
-            plant_timeout,
-            rt,
-            link,
-        } => {
-            let Some(sc) = load(&scenario) else {
-                return ExitCode::from(2);
-            };
-            let token = match armloop::ipc::run_token_from_env() {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let opts = ControllerOptions {
-                token,
-                service,
-                wait,
-                guard_us,
-                plant_timeout,
-                rt: rt.options(),
-                transport: link.transport,
-                bind: link.bind,
-                peer: link.peer,
-            };
-            match controller_proc::run(&sc, &opts, &out) {
-                Ok(r) => {
-                    println!("controller: {} after {} steps", r.exit, r.steps);
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("controller: error: {e}");
-                    ExitCode::from(1)
-                }
-            }
-        }
+        Command::Run(a) => run_command(a),
+        Command::Plant(a) => plant_command(a),
+        Command::Controller(a) => controller_command(a),
         Command::Floor {
             period_us,
             seconds,
@@ -784,4 +669,137 @@ fn print_mass(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), Stri
 
 fn validate_chain(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
     chain_check(arm, gravity, false)
+}
+
+fn run_command(a: RunArgs) -> ExitCode {
+    let RunArgs {
+        scenario,
+        out,
+        wait,
+        fifo,
+        mlockall,
+        no_pin,
+        strict,
+        no_floor,
+        default_slack,
+        transport,
+    } = a;
+    let Some(sc) = load(&scenario) else {
+        return ExitCode::from(2);
+    };
+    let out = out.unwrap_or_else(|| launcher::default_out(&sc));
+    let opts = RunOptions {
+        wait,
+        fifo_priority: fifo,
+        mlockall,
+        pin: !no_pin,
+        strict,
+        floor: !no_floor,
+        default_slack,
+        transport,
+    };
+    match launcher::run(&scenario, &sc, &opts, &out) {
+        Ok(r) => {
+            print!("{}", launcher::format_report(&r));
+            println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
+            if r.interrupted {
+                ExitCode::from(130) // as a shell reports a run stopped by SIGINT
+            } else if r.exit_codes == [0, 0] {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn plant_command(a: PlantArgs) -> ExitCode {
+    let PlantArgs {
+        scenario,
+        service,
+        out,
+        connect_timeout,
+        rt,
+        link,
+    } = a;
+    let Some(sc) = load(&scenario) else {
+        return ExitCode::from(2);
+    };
+    let token = match armloop::ipc::run_token_from_env() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let opts = PlantOptions {
+        token,
+        service,
+        rt: rt.options(),
+        connect_timeout,
+        transport: link.transport,
+        bind: link.bind,
+        peer: link.peer,
+    };
+    match plant_proc::run(&sc, &opts, &out) {
+        Ok(r) => {
+            println!(
+                "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
+                r.status, r.counts.ticks, r.counts.misses, r.counts.safe_stops, r.counts.rearms
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("plant: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn controller_command(a: ControllerArgs) -> ExitCode {
+    let ControllerArgs {
+        scenario,
+        service,
+        out,
+        wait,
+        guard_us,
+        plant_timeout,
+        rt,
+        link,
+    } = a;
+    let Some(sc) = load(&scenario) else {
+        return ExitCode::from(2);
+    };
+    let token = match armloop::ipc::run_token_from_env() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let opts = ControllerOptions {
+        token,
+        service,
+        wait,
+        guard_us,
+        plant_timeout,
+        rt: rt.options(),
+        transport: link.transport,
+        bind: link.bind,
+        peer: link.peer,
+    };
+    match controller_proc::run(&sc, &opts, &out) {
+        Ok(r) => {
+            println!("controller: {} after {} steps", r.exit, r.steps);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("controller: error: {e}");
+            ExitCode::from(1)
+        }
+    }
 }

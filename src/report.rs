@@ -212,6 +212,10 @@ pub struct Summary {
     pub safety: Option<SafetyReport>,
     /// Why the run stopped before its end, if it was interrupted (a signal).
     pub interrupted: Option<String>,
+    /// Ticks the loop ran but could not log (its log ring was full): missing from log.csv
+    /// (their `k` are absent) and from this summary's statistics.
+    #[serde(default)]
+    pub log_drops: u64,
 }
 
 /// The first safe stop of a run.
@@ -543,6 +547,7 @@ impl Summarizer {
             safe_stop,
             safety,
             interrupted: None,
+            log_drops: 0,
         }
     }
 
@@ -686,12 +691,19 @@ pub struct LogSink {
     every: u64,
     seen: u64,
     interrupted: Option<String>,
+    drops: u64,
 }
 
 impl LogSink {
     /// Marks the run as stopped early, `why`; the summary says so.
     pub fn interrupted(&mut self, why: String) {
         self.interrupted = Some(why);
+    }
+
+    /// Records that the loop dropped `n` rows before they reached this sink; the summary says
+    /// so.
+    pub fn dropped(&mut self, n: u64) {
+        self.drops = n;
     }
 
     /// Creates `dir` and `dir/log.csv`.
@@ -707,6 +719,7 @@ impl LogSink {
             every: every.max(1),
             seen: 0,
             interrupted: None,
+            drops: 0,
         })
     }
 
@@ -739,6 +752,7 @@ impl LogSink {
     ) -> std::io::Result<Summary> {
         self.csv.flush()?;
         let mut s = self.summary.finish(&self.name, status, safety);
+        s.log_drops = self.drops;
         if let Some(why) = self.interrupted.take() {
             s.status = format!("interrupted {why}; {}", s.status);
             s.ok = false;

@@ -141,6 +141,7 @@ impl Visit for Hour<'_> {
             (allocs, end, writer.join().unwrap())
         });
         assert_eq!(end, PlantEnd::Done);
+        sink.dropped(tx.dropped());
         sink.finish(armloop_plant::Status::Ok, None).unwrap();
         (
             s.stats.counts.ticks,
@@ -186,4 +187,51 @@ fn an_hour_of_ticks_runs_in_bounded_memory_and_loses_nothing_it_logged() {
         grew < 64 * 1024,
         "peak RSS grew by {grew} KiB over an hour of ticks"
     );
+}
+
+struct Stalled<'a>(&'a Path);
+
+impl Visit for Stalled<'_> {
+    type Out = (u64, u64);
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> Self::Out {
+        let engine = loop_config(sc, &arms, TOKEN).unwrap();
+        let mut clock = VirtualClock::new(0);
+        let mut link = link(sc, &arms, &clock);
+        let mut arm = SimArm {
+            plant: armloop::sim::plant(sc, &arms),
+            arm: arms.plant,
+        };
+        let mut s = engine.state();
+        let (n, d) = sc.dims();
+        let mut sink = LogSink::create(self.0, &sc.name, n, d, 1).unwrap();
+        let mut ticks_csv = csv::Writer::from_path(self.0.join("ticks.csv")).unwrap();
+        // A writer that is stalled for the whole run: a 64-slot ring holds 63 rows.
+        let mut ring = LogRing::<TickLog<N, D>, 64>::new();
+        let (mut tx, mut rx) = ring.split();
+        let end = engine.run(&mut s, &mut link, &mut clock, &mut arm, &mut tx, &|| false);
+        assert_eq!(end, PlantEnd::Done);
+        let done = AtomicBool::new(true);
+        write_log(&mut rx, &mut sink, &mut ticks_csv, 1, &done).unwrap();
+        sink.dropped(s.stats.counts.log_drops);
+        sink.finish(armloop_plant::Status::Ok, None).unwrap();
+        (s.stats.counts.ticks, s.stats.counts.log_drops)
+    }
+}
+
+#[test]
+fn a_stalled_writer_loses_rows_the_loop_counts_and_the_summary_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = default_scenario(1.0, "");
+    let (ticks, drops) = dispatch(&sc, Stalled(dir.path())).unwrap();
+    assert_eq!((ticks, drops), (1000, 1000 - 63));
+    let log = std::fs::read_to_string(dir.path().join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 63);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["log_drops"], drops);
 }

@@ -328,6 +328,7 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
         result.map(|(e, w, s, t, k)| (e, w, s, t, k, sink))
     })?;
     let mut sink = sink?;
+    sink.dropped(state.stats.counts.log_drops);
     let status = match &end {
         PlantEnd::Done => Status::Ok,
         PlantEnd::Arm(_, d) => Status::Diverged(*d),
