@@ -64,7 +64,7 @@ impl Visit for InProcess {
             arm: arms.plant,
         };
         let mut s = engine.state();
-        let mut ring = LogRing::<TickLog<N, D>, 8192>::new();
+        let mut ring = LogRing::<TickLog<N, D>, 4096>::new();
         let (mut tx, mut rx) = ring.split();
         let end = engine.run(&mut s, &mut link, &mut clock, &mut arm, &mut tx, &|| false);
         assert_eq!(end, PlantEnd::Done);
@@ -177,6 +177,9 @@ fn an_hour_of_ticks_runs_in_bounded_memory_and_loses_nothing_it_logged() {
     // that went in.
     assert_eq!(pushed + dropped, ticks);
     assert_eq!(rows, pushed);
+    // The writer keeps up with a loop that runs as fast as it can (none dropped in the runs
+    // we made); a loaded machine may drop a few, never more than 1 %.
+    assert!(dropped * 100 <= ticks, "{dropped} of {ticks} dropped");
     assert_eq!(allocs, 0, "the loop thread called the heap");
     // log.csv keeps every 1000th row: 3600 rows and the header.
     let log = std::fs::read_to_string(dir.path().join("log.csv")).unwrap();

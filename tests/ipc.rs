@@ -209,9 +209,10 @@ fn both_processes_log_every_tick_without_allocating() {
         );
     }
     assert_eq!(c["exit"], "plant ended the run");
-    // The plant's loop thread blocks once a tick, in its sleep, and nowhere else (no write,
-    // no futex, no notification: the controller does not listen with the hybrid wait), and
-    // runs with the settings it reports: timer slack 1 ns, read back from the kernel.
+    // The plant's loop thread blocks at most once a tick, in its sleep (a blocking call would
+    // add voluntary switches; a non-blocking one would not: for those see
+    // `the_loop_threads_make_no_system_call_but_their_sleeps`), and runs with the settings it
+    // reports: timer slack 1 ns, read back from the kernel.
     let voluntary = t["switches_per_tick"][0].as_f64().unwrap();
     assert!(
         voluntary <= 1.0,
@@ -223,7 +224,70 @@ fn both_processes_log_every_tick_without_allocating() {
     // The floor ran under the loops' own settings, one sleeper per loop CPU.
     assert_eq!(r["floor"]["timer_slack_ns"], 1);
     assert_eq!(r["floor"]["per_thread"].as_array().unwrap().len(), 2);
-    assert!(r["miss_ratio_to_floor"].is_number());
+    // A ratio, or undefined because the floor saw no late slot while the loop missed.
+    assert!(
+        r["miss_ratio_to_floor"].is_number() || r["floor"]["over_threshold"] == 0.0,
+        "{r}"
+    );
+}
+
+/// The loop threads' system calls under strace: between the 100th sleep and the 10th from
+/// the end, nothing but the sleeps (the clock reads are vDSO calls). Needs strace (`.ci/run`
+/// installs it); without it the test says so and passes.
+#[test]
+fn the_loop_threads_make_no_system_call_but_their_sleeps() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    if Command::new("strace").arg("-V").output().is_err() {
+        eprintln!("strace is not installed: skipped (.ci/run installs it)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 2.0, "");
+    let traces = dir.path().join("st");
+    std::fs::create_dir_all(&traces).unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new("strace")
+        .args(["-ff", "-o"])
+        .arg(traces.join("t"))
+        .arg(exe())
+        .args(["run", sc.to_str().unwrap(), "--no-floor", "--out"])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let files: Vec<String> = std::fs::read_dir(&traces)
+        .unwrap()
+        .map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap())
+        .collect();
+    for who in ["plant", "controller"] {
+        // The process's main thread (its file starts with the exec) is its loop thread.
+        let trace = files
+            .iter()
+            .find(|t| {
+                t.lines()
+                    .find(|l| l.starts_with("execve("))
+                    .is_some_and(|l| l.contains(&format!("\"{who}\"")))
+            })
+            .unwrap_or_else(|| panic!("no trace of the {who}"));
+        let calls: Vec<&str> = trace
+            .lines()
+            .filter(|l| !l.starts_with("---") && !l.starts_with("+++"))
+            .map(|l| l.split('(').next().unwrap_or(""))
+            .collect();
+        let sleeps: Vec<usize> = (0..calls.len())
+            .filter(|&i| calls[i] == "clock_nanosleep")
+            .collect();
+        assert!(sleeps.len() > 1000, "{who}: {} sleeps", sleeps.len());
+        let window = &calls[sleeps[100]..sleeps[sleeps.len() - 10]];
+        let others: Vec<&&str> = window.iter().filter(|c| **c != "clock_nanosleep").collect();
+        assert!(
+            others.is_empty(),
+            "the {who}'s loop thread made {} other system calls: {:?}",
+            others.len(),
+            &others[..others.len().min(20)]
+        );
+    }
 }
 
 /// `sc` run over iceoryx2 and offline: the two `log.csv` agree to the bit until the first

@@ -93,16 +93,6 @@ pub fn start(who: &str, prefix: &str) -> Result<(Node<ipc::Service>, Services), 
     Ok((node, services))
 }
 
-/// Applies the loop thread's real-time settings and prints what was refused (prefixed with
-/// `who`); returns the warnings for the report.
-pub fn apply_rt(who: &str, rt_opts: &armloop_rt::os::RtOptions) -> Result<Vec<String>, IpcError> {
-    let warnings = armloop_rt::os::apply(rt_opts)?;
-    for w in &warnings {
-        eprintln!("{who}: {w}");
-    }
-    Ok(warnings)
-}
-
 /// A new node.
 pub fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
     iceoryx2::prelude::set_log_level(LogLevel::Error);

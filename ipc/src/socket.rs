@@ -139,14 +139,16 @@ impl Socket {
 /// The plant's side over a socket.
 pub struct SocketPlant {
     socket: Socket,
-    buf: [u8; TorqueCommand::WIRE_BYTES],
+    // One byte more than a command: a longer datagram fills it and is refused, instead of
+    // being cut to a command's length.
+    buf: [u8; TorqueCommand::WIRE_BYTES + 1],
 }
 
 impl SocketPlant {
     /// Waits up to `timeout_s` for the controller's hello with `token`; then the link.
     pub fn connect(socket: Socket, peer: &str, token: u64, timeout_s: f64) -> Result<Self, String> {
         let deadline = armloop_rt::os::now_ns() + (timeout_s * 1e9) as u64;
-        let mut buf = [0u8; TorqueCommand::WIRE_BYTES];
+        let mut buf = [0u8; TorqueCommand::WIRE_BYTES + 1];
         loop {
             if armloop_rt::os::stop_requested() {
                 return Err("interrupted by a signal before a controller connected".into());
@@ -214,7 +216,8 @@ impl PlantLink for SocketPlant {
 /// The controller's side over a socket.
 pub struct SocketController {
     socket: Socket,
-    buf: [u8; PlantState::WIRE_BYTES],
+    // One byte more than a state, as for the plant's side.
+    buf: [u8; PlantState::WIRE_BYTES + 1],
     first: Option<PlantState>,
 }
 
@@ -229,7 +232,7 @@ impl SocketController {
             ..TorqueCommand::default()
         }
         .to_le_bytes();
-        let mut buf = [0u8; PlantState::WIRE_BYTES];
+        let mut buf = [0u8; PlantState::WIRE_BYTES + 1];
         loop {
             if armloop_rt::os::stop_requested() {
                 return Err("interrupted by a signal before the plant started".into());

@@ -177,7 +177,9 @@ impl ControllerLoopConfig {
                 let w = s
                     .guard
                     .wait(&self.guard, clock, last_publish + self.period_ns, || true);
-                s.wake.record(w.wake_late_ns);
+                if w.slept {
+                    s.wake.record(w.wake_late_ns);
+                }
             }
             let state = loop {
                 // Only the run's states, in order; the newest of those waiting.

@@ -26,8 +26,8 @@ pub struct FloorReport {
     pub threshold_us: f64,
     /// Share of wake-ups more than 1 ms late.
     pub over_1ms: f64,
-    /// The settings it ran under, as applied (`timer slack 1 ns, SCHED_OTHER, CPU 0`; one
-    /// per sleeper, joined by ` + `).
+    /// The settings it ran under, as the kernel reported them back (`timer slack 1 ns,
+    /// SCHED_OTHER, CPU 0`; one per sleeper, joined by ` + `).
     pub settings: String,
     /// Each sleeper's own lateness (one per CPU); `lateness` is the later of them per slot.
     pub per_thread: Vec<Percentiles>,
@@ -40,7 +40,7 @@ pub struct FloorReport {
 }
 
 /// One sleeper's lateness per slot, its warnings and its timer slack.
-type Sleeper = (Vec<u64>, Vec<String>, u64);
+type Sleeper = (Vec<u64>, Vec<String>, u64, String);
 
 /// Measures periodic wake-up lateness for `seconds` at `period_ns` on the calling thread,
 /// after applying `rt` to it; stops early on SIGINT/SIGTERM ([`os::stop_requested`]).
@@ -71,6 +71,7 @@ pub fn floor_on(
                 s.spawn(move || {
                     let warnings = os::apply(rt)?;
                     let slack = os::timer_slack();
+                    let applied = os::applied();
                     // u64::MAX marks a slot overslept by a wake-up later than a whole period:
                     // skipped, as the loop skips it (it is not a tick, so not a miss).
                     let mut late = vec![u64::MAX; n];
@@ -85,7 +86,7 @@ pub fn floor_on(
                         late[k] = l;
                         k += 1 + (l / period_ns) as usize;
                     }
-                    Ok((late, warnings, slack))
+                    Ok((late, warnings, slack, applied))
                 })
             })
             .collect();
@@ -101,8 +102,10 @@ pub fn floor_on(
     let mut warnings = Vec::new();
     let mut worst = vec![0u64; n];
     let mut slack = 0;
+    let mut settings = Vec::new();
     for r in runs {
-        let (late, w, s) = r?;
+        let (late, w, s, a) = r?;
+        settings.push(a);
         let mut h = Latency::default();
         for (k, l) in late.iter().enumerate() {
             if *l != u64::MAX {
@@ -128,11 +131,7 @@ pub fn floor_on(
         over_threshold: h.fraction_above(threshold_ns),
         threshold_us: threshold_ns as f64 / 1e3,
         over_1ms: h.fraction_above(1_000_000),
-        settings: threads
-            .iter()
-            .map(RtOptions::describe)
-            .collect::<Vec<_>>()
-            .join(" + "),
+        settings: settings.join(" + "),
         per_thread: per,
         timer_slack_ns: slack,
         warnings,

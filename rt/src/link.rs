@@ -3,10 +3,10 @@
 //!
 //! A transport carries [`PlantState`] from the plant to the controller and [`TorqueCommand`]
 //! back. It does not judge what it carries: the loops check the token, the arm, the sequence
-//! and the sender. Implementations: iceoryx2 shared memory and UDP in the `armloop` binary
-//! (`src/ipc/`), and [`crate::testing::ScriptedLink`], an in-process transport on a virtual
-//! clock for deterministic tests of the loop's policy. The same tests run on every
-//! implementation (`tests/ipc.rs` for the real ones).
+//! and the sender. Implementations: iceoryx2 shared memory, UDP and Unix datagram sockets in
+//! `armloop-ipc`, and [`crate::testing::ScriptedLink`] / [`crate::testing::ScriptedPlant`],
+//! in-process transports on a virtual clock for deterministic tests of the loops' policy.
+//! The same test body runs on every real transport (`tests/ipc.rs`).
 use armloop_shared::msg::{PlantState, TorqueCommand};
 
 /// A transport's error, as one line for the report.

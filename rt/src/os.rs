@@ -195,42 +195,83 @@ pub fn affinity() -> Vec<usize> {
     }
 }
 
-/// Settings for a helper thread (the log writer): off the loop's CPU where there is another,
-/// at nice 10 under SCHED_OTHER, so that it can never delay a loop (a SCHED_FIFO loop preempts
-/// it anyway; a SCHED_OTHER loop on another CPU never meets it). Call it from the helper
-/// itself, which must be created before the loop thread takes its real-time settings (so it
-/// does not inherit them). Returns what it could not apply.
-pub fn helper_thread(loop_cpu: Option<usize>) -> Vec<String> {
+/// Settings for a helper thread (the log writer): SCHED_IDLE, which the kernel runs only
+/// when a CPU has nothing else to run and preempts at once for any other thread, so that it
+/// cannot delay a loop on whichever CPU it lands (with a loop on each of two CPUs there is no
+/// CPU of its own to give it; it runs in the loops' idle time). Falls back to nice 19 where
+/// SCHED_IDLE is refused. Call it from the helper itself, created before the loop thread takes
+/// its real-time settings (so that it inherits none of them, and no pinning). Returns what it
+/// could not apply.
+pub fn helper_thread() -> Vec<String> {
     let mut warnings = Vec::new();
-    // SAFETY: sched_param is plain data; SCHED_OTHER requires priority 0; pid 0 is the caller.
+    // SAFETY: sched_param is plain data; SCHED_IDLE requires priority 0; pid 0 is the caller.
     let r = unsafe {
         let param = libc::sched_param { sched_priority: 0 };
-        libc::sched_setscheduler(0, libc::SCHED_OTHER, &param)
+        libc::sched_setscheduler(0, libc::SCHED_IDLE, &param)
     };
     if r != 0 {
-        warnings.push(format!(
-            "helper SCHED_OTHER: {}",
-            io::Error::last_os_error()
-        ));
-    }
-    // SAFETY: gettid has no arguments; setpriority takes integers. On Linux PRIO_PROCESS with
-    // a thread id sets that thread's nice value.
-    let r = unsafe {
-        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        libc::setpriority(libc::PRIO_PROCESS, tid, 10)
-    };
-    if r != 0 {
-        warnings.push(format!("helper nice 10: {}", io::Error::last_os_error()));
-    }
-    if let Some(c) = loop_cpu {
-        let others: Vec<usize> = (0..cpus()).filter(|&i| i != c).collect();
-        if !others.is_empty() {
-            if let Err(e) = pin_to_cpus(&others) {
-                warnings.push(format!("helper affinity: {e}"));
-            }
+        warnings.push(format!("helper SCHED_IDLE: {}", io::Error::last_os_error()));
+        // SAFETY: gettid has no arguments; setpriority takes integers. On Linux PRIO_PROCESS
+        // with a thread id sets that thread's nice value.
+        let r = unsafe {
+            let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+            libc::setpriority(libc::PRIO_PROCESS, tid, 19)
+        };
+        if r != 0 {
+            warnings.push(format!("helper nice 19: {}", io::Error::last_os_error()));
         }
     }
     warnings
+}
+
+/// The calling thread's settings as the kernel reports them back (timer slack, policy and
+/// priority, CPUs, locked memory), in the form of [`RtOptions::describe`].
+pub fn applied() -> String {
+    let mut parts = vec![format!("timer slack {} ns", timer_slack())];
+    let policy = scheduler();
+    // SAFETY: sched_param is plain data; sched_getparam fills it for pid 0, the caller.
+    let prio = unsafe {
+        let mut p = libc::sched_param { sched_priority: 0 };
+        libc::sched_getparam(0, &mut p);
+        p.sched_priority
+    };
+    parts.push(match policy {
+        libc::SCHED_FIFO => format!("SCHED_FIFO {prio}"),
+        libc::SCHED_RR => format!("SCHED_RR {prio}"),
+        libc::SCHED_OTHER => "SCHED_OTHER".to_string(),
+        libc::SCHED_IDLE => "SCHED_IDLE".to_string(),
+        libc::SCHED_BATCH => "SCHED_BATCH".to_string(),
+        p => format!("policy {p}"),
+    });
+    let locked = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|st| {
+            let l = st.lines().find(|l| l.starts_with("VmLck:"))?.to_string();
+            l.split_whitespace().nth(1)?.parse::<u64>().ok()
+        })
+        .unwrap_or(0);
+    if locked > 0 {
+        parts.push(format!("mlockall ({locked} kB locked)"));
+    }
+    let cpus = affinity();
+    parts.push(if cpus.len() == 1 {
+        format!("CPU {}", cpus[0])
+    } else if cpus.len() == self::cpus() {
+        "unpinned".to_string()
+    } else {
+        format!("CPUs {cpus:?}")
+    });
+    parts.join(", ")
+}
+
+/// Applies `opts` to the calling thread (see [`apply`]) and prints each refused setting as
+/// `who: warning`; returns the warnings for the report.
+pub fn apply_reporting(who: &str, opts: &RtOptions) -> Result<Vec<String>, String> {
+    let warnings = apply(opts)?;
+    for w in &warnings {
+        eprintln!("{who}: {w}");
+    }
+    Ok(warnings)
 }
 
 /// Pins the calling thread to a set of CPUs.
@@ -390,7 +431,8 @@ pub fn stop_requested() -> bool {
 
 /// Sends SIGTERM to process `pid` (a child of ours).
 pub fn terminate(pid: u32) {
-    if let Ok(pid) = libc::pid_t::try_from(pid) {
+    // Never 0 (the caller's process group) nor negative (a group): one child only.
+    if let Ok(pid @ 1..) = libc::pid_t::try_from(pid) {
         // SAFETY: kill takes a pid and a signal number and touches no memory of ours.
         unsafe { libc::kill(pid, libc::SIGTERM) };
     }

@@ -8,8 +8,8 @@
 //!   leaves on time even when the kernel wakes the thread late); a wake-up later than a whole
 //!   period skips the missed slots, and counts them.
 //! - **Deadline**: counted from the nominal slot, so a late wake-up eats into it.
-//! - **Who may command**: the run's token, the arm's identity, a sequence not ahead of the
-//!   tick; the first sender of the run, and another only while the safe stop holds the arm (a
+//! - **Who may command**: the run's token, the arm's identity and joint count, a sequence not
+//!   ahead of the tick; the first sender of the run, and another only while the safe stop holds the arm (a
 //!   restarted controller). Anything else is counted as foreign and never applied.
 //! - **Hold, safe stop, re-arm**: the safety layer (`armloop_controller::safety`, the same code
 //!   as `sim` and the firmware) holds the last torque on a miss, enters its safe stop after
@@ -126,7 +126,7 @@ pub struct TickLog<const N: usize, const D: usize> {
 pub struct PlantStats {
     /// Deadline accounting.
     pub counts: Counts,
-    /// The sleeps' wake-up lateness (after slot − guard).
+    /// The sleeps' wake-up lateness (after slot − guard), for the ticks that slept.
     pub wake: Latency,
     /// The states' send lateness after the slot.
     pub send: Latency,
@@ -231,7 +231,9 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
             let slot = next;
             let waited = s.guard.wait(&cfg.guard, clock, slot, || false);
             let st = &mut s.stats;
-            st.wake.record(waited.wake_late_ns);
+            if waited.slept {
+                st.wake.record(waited.wake_late_ns);
+            }
             st.spin_ns += waited.spun_ns;
             st.guard.record(s.guard.guard_ns());
             if waited.late_ns >= period {
@@ -282,7 +284,10 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
                     };
                     let c = incoming.command;
                     let known = s.sender.is_none_or(|p| p == incoming.sender);
-                    let ours = c.token == cfg.token && c.arm_id == cfg.arm_id && c.seq <= k;
+                    let ours = c.token == cfg.token
+                        && c.arm_id == cfg.arm_id
+                        && usize::from(c.joints) == N
+                        && c.seq <= k;
                     if !ours || (!known && !safe_stop) {
                         st.counts.foreign += 1;
                     } else if c.seq == k {

@@ -94,8 +94,11 @@ pub struct Guard {
 /// One wait: when the thread woke and when the instant was reached.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Waited {
-    /// How late the sleep's wake-up was after its target (slot − guard), ns.
+    /// How late the sleep's wake-up was after its target (slot − guard), ns; 0 when there was
+    /// no sleep.
     pub wake_late_ns: u64,
+    /// Whether the thread slept (it does not when it reaches the wait after its target).
+    pub slept: bool,
     /// How late the wait ended after the slot, ns (0 unless the wake-up came after the slot).
     pub late_ns: u64,
     /// The time the wait ended, ns.
@@ -150,7 +153,8 @@ impl Guard {
     ) -> Waited {
         let target = slot_ns.saturating_sub(self.guard_ns);
         let mut wake_late_ns = 0;
-        if clock.now() < target {
+        let slept = clock.now() < target;
+        if slept {
             clock.sleep_until(target);
             wake_late_ns = clock.now().saturating_sub(target);
             self.observe(cfg, wake_late_ns);
@@ -166,6 +170,7 @@ impl Guard {
         }
         Waited {
             wake_late_ns,
+            slept,
             late_ns: now.saturating_sub(slot_ns),
             at_ns: now,
             spun_ns: now - woke,

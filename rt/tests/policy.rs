@@ -92,7 +92,7 @@ fn run(
     let mut link = ScriptedLink::new(&clock, reply);
     let mut s = e.state();
     let mut arm = Rails::default();
-    let mut ring = LogRing::<TickLog<2, 2>, 8192>::new();
+    let mut ring = LogRing::<TickLog<2, 2>, 1024>::new();
     let (mut tx, mut rx) = ring.split();
     let end = e.run(&mut s, &mut link, &mut clock, &mut arm, &mut tx, &|| false);
     let mut log = Vec::new();
@@ -251,7 +251,22 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
     let clock = VirtualClock::new(0);
     let st = |seq: u64, token: u64, flags: u32| {
         let m = Measurement::<f64, 2, 2>::zeros();
-        PlantState::new(seq, seq * PERIOD, ARM, token, &m, flags)
+        PlantState::new(seq, 0, ARM, token, &m, flags)
+    };
+    // Each state is sent at the time it arrives (the plant's clock is the controller's here).
+    let sent = |t0: u64, states: &[(u64, PlantState)]| -> Vec<(u64, PlantState)> {
+        states
+            .iter()
+            .map(|(t, s)| {
+                (
+                    t + t0,
+                    PlantState {
+                        publish_ns: t + t0,
+                        ..*s
+                    },
+                )
+            })
+            .collect()
     };
     let states = [
         (0, st(0, TOKEN, 0)),
@@ -263,7 +278,7 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
         (4 * PERIOD, st(4, TOKEN, PlantState::END)),
     ];
     let mut clock = clock;
-    let mut link = ScriptedPlant::new(&clock, &states);
+    let mut link = ScriptedPlant::new(&clock, &sent(0, &states));
     for wait in [Wait::Poll, Wait::Hybrid] {
         let cfg = ControllerLoopConfig {
             period_ns: PERIOD,
@@ -290,6 +305,13 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
             .iter()
             .all(|c| c.token == TOKEN && c.arm_id == ARM));
         assert_eq!((s.refused.foreign, s.refused.stale, s.skipped), (1, 1, 1));
+        // The hybrid wait slept before each expected state after the first (3 of them, each
+        // ending a guard before the state's time); polling never sleeps.
+        let slept = s.wake.percentiles().count;
+        match wait {
+            Wait::Hybrid => assert_eq!(slept, 3),
+            _ => assert_eq!(slept, 0),
+        }
         // The second pass finds no states: the plant is gone.
         link = ScriptedPlant::new(&clock, &[]);
         let mut s = cfg.state();
@@ -302,7 +324,7 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
         );
         assert_eq!(end, ControllerEnd::PlantGone(None));
         let now = clock_now(&mut clock);
-        link = ScriptedPlant::new(&clock, &states.map(|(t, s)| (t + now, s)));
+        link = ScriptedPlant::new(&clock, &sent(now, &states));
     }
 }
 

@@ -1,6 +1,6 @@
 //! The controller process: the scenario's `no_std` controller driven by the loop engine
 //! (`armloop_rt::controller_loop`: the wait strategies, the run's states in order, the newest
-//! one) over iceoryx2; this file is the wiring and the report.
+//! one) over any transport of `armloop-ipc`; this file is the wiring and the report.
 use crate::arms::{self, ArmModel, Arms, Visit};
 use crate::scenario::{Precision, Scenario};
 use armloop_rt::alloc_count;
@@ -46,7 +46,7 @@ pub struct ControllerReport {
     pub exit: String,
     /// Wait strategy.
     pub wait: Wait,
-    /// The real-time settings of the loop thread, as applied.
+    /// The real-time settings of the loop thread, as the kernel reports them back.
     pub settings: String,
     /// Steps run.
     pub steps: u64,
@@ -132,13 +132,14 @@ pub fn run_on<T: Real, A: ArmModel<N, D>, L: ControllerLink, const N: usize, con
     let cfg = loop_config(sc, arms, opts);
     let arm_id = cfg.arm_id;
     let mut s = cfg.state();
-    let mut warnings = super::apply_rt("controller", &opts.rt)?;
+    let mut warnings = rt::apply_reporting("controller", &opts.rt)?;
     if opts.wait == Wait::Poll {
         if let Some(w) = rt::throttle_warning(&opts.rt) {
             eprintln!("controller: warning: {w}");
             warnings.push(w);
         }
     }
+    let applied = rt::applied();
     alloc_count::use_pool(true).map_err(|e| e.to_string())?;
     let t0 = rt::now_ns();
     let end = cfg.run(
@@ -187,7 +188,7 @@ pub fn run_on<T: Real, A: ArmModel<N, D>, L: ControllerLink, const N: usize, con
     let report = ControllerReport {
         exit,
         wait: opts.wait,
-        settings: opts.rt.describe(),
+        settings: applied,
         steps: s.steps,
         skipped_states: s.skipped,
         refused: s.refused,

@@ -54,7 +54,8 @@ pub struct RunReport {
     /// The floor, measured just before the loop on the plant's CPU under the plant loop's
     /// settings (timer slack, scheduler, pinning), if asked.
     pub floor: Option<FloorReport>,
-    /// Loop miss rate / floor's share of wake-ups past the deadline.
+    /// Loop miss rate / the floor's share of slots with a wake-up past the deadline (1 when
+    /// both are 0; None without a floor, or when the floor saw no late slot but the loop missed).
     pub miss_ratio_to_floor: Option<f64>,
     /// Exit codes of plant and controller.
     pub exit_codes: [i32; 2],
@@ -325,13 +326,14 @@ pub fn run(
             return Err(failure.what_happened);
         }
     };
-    let miss_ratio_to_floor = floor.as_ref().map(|f| {
+    // Undefined (None) when the floor saw no late slot but the loop missed: a ratio to zero.
+    let miss_ratio_to_floor = floor.as_ref().and_then(|f| {
         if f.over_threshold > 0.0 {
-            plant_report.miss_rate / f.over_threshold
+            Some(plant_report.miss_rate / f.over_threshold)
         } else if plant_report.miss_rate == 0.0 {
-            1.0
+            Some(1.0)
         } else {
-            f64::INFINITY
+            None
         }
     });
     let report = RunReport {
@@ -433,10 +435,14 @@ pub fn format_report(r: &RunReport) -> String {
         c.foreign,
         r.controller.refused.foreign + r.controller.refused.stale + r.controller.refused.jumped
     ));
-    if let (Some(f), Some(ratio)) = (&r.floor, r.miss_ratio_to_floor) {
+    if let Some(f) = &r.floor {
+        let ratio = r.miss_ratio_to_floor.map_or(
+            "n/a (the floor saw no late slot; the loop missed)".to_string(),
+            |x| format!("{x:.2}"),
+        );
         s.push_str(&format!(
-            "floor ({}): {:.4} % of bare wake-ups later than the deadline ({:.0} µs), {:.4} % over 1 ms; loop miss rate / floor = {:.2}\n",
-            f.settings, 100.0 * f.over_threshold, f.threshold_us, 100.0 * f.over_1ms, ratio
+            "floor ({}): {:.4} % of bare wake-ups later than the deadline ({:.0} µs), {:.4} % over 1 ms; loop miss rate / floor = {ratio}\n",
+            f.settings, 100.0 * f.over_threshold, f.threshold_us, 100.0 * f.over_1ms
         ));
     }
     s.push_str(&format!(

@@ -1,10 +1,11 @@
 //! The plant process: the scenario's arm simulator driven by the loop engine
 //! (`armloop_rt::plant_loop`: slots, deadline, hold / safe stop / re-arm through the safety
-//! layer, the reference clock) over iceoryx2 ([`super::IoxPlant`]); this file is the wiring:
+//! layer, the reference clock) over any transport of `armloop-ipc` (iceoryx2, UDP, Unix); this
+//! file is the wiring:
 //! the services, the log writer thread, the real-time settings and the reports.
 //!
-//! Threads: the log writer is started first, at nice 10 under SCHED_OTHER and off the loop's
-//! CPU; then the loop thread (this one) takes its real-time settings (timer slack 1 ns, and
+//! Threads: the log writer is started first and puts itself under SCHED_IDLE (it runs only in
+//! the CPUs' idle time); then the loop thread (this one) takes its real-time settings (timer slack 1 ns, and
 //! `--fifo`, `--mlockall`, `--cpu` if given) and the allocator pool. The loop hands each tick
 //! to the writer through a bounded `heapless::spsc` ring ([`armloop_rt::ring`]): a full ring
 //! drops and counts (`log drops` in the report, `log_drops` in `timing.json`), and never blocks
@@ -61,7 +62,7 @@ pub struct PlantReport {
     pub miss_rate: f64,
     /// Lowest success rate over 100 ticks.
     pub min_success_rate: f64,
-    /// The real-time settings of the loop thread, as applied.
+    /// The real-time settings of the loop thread, as the kernel reports them back.
     pub settings: String,
     /// The loop thread's timer slack, read back from the kernel, ns.
     pub timer_slack_ns: u64,
@@ -282,20 +283,20 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
     let mut ring = LogRing::<TickLog<N, D>, RING>::new();
     let (mut tx, mut rx) = ring.split();
     let done = AtomicBool::new(false);
-    let loop_cpu = opts.rt.cpu;
 
-    let (end, warnings, switches, wall, slack, sink) = std::thread::scope(|scope| {
+    let (end, warnings, switches, wall, slack, applied, sink) = std::thread::scope(|scope| {
         // The writer first, so that it does not inherit the loop's settings.
         let writer = scope.spawn(|| -> Result<LogSink, String> {
-            for w in rt::helper_thread(loop_cpu) {
+            for w in rt::helper_thread() {
                 eprintln!("plant: log writer: {w}");
             }
             write_log(&mut rx, &mut sink, &mut ticks_csv, every, &done)?;
             Ok(sink)
         });
         let result = (|| -> Result<_, String> {
-            let warnings = super::apply_rt("plant", &opts.rt)?;
+            let warnings = rt::apply_reporting("plant", &opts.rt)?;
             let slack = rt::timer_slack();
+            let applied = rt::applied();
             alloc_count::use_pool(true).map_err(|e| e.to_string())?;
             let switches_before = rt::context_switches();
             let t0 = now_ns();
@@ -318,14 +319,14 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
             let _ = alloc_count::use_pool(false);
             let last = arm.measure().unwrap_or(Measurement::zeros());
             engine.finish(&state, link, &mut Monotonic, &last);
-            Ok((end, warnings, switches, wall, slack))
+            Ok((end, warnings, switches, wall, slack, applied))
         })();
         done.store(true, Ordering::Release);
         let sink = writer
             .join()
             .map_err(|_| "log thread panicked".to_string())
             .and_then(|r| r);
-        result.map(|(e, w, s, t, k)| (e, w, s, t, k, sink))
+        result.map(|(e, w, s, t, k, a)| (e, w, s, t, k, a, sink))
     })?;
     let mut sink = sink?;
     sink.dropped(state.stats.counts.log_drops);
@@ -360,7 +361,7 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
         counts: st.counts,
         miss_rate: st.counts.misses as f64 / st.counts.ticks.max(1) as f64,
         min_success_rate: st.success.min,
-        settings: opts.rt.describe(),
+        settings: applied,
         timer_slack_ns: slack,
         lateness: st.wake.percentiles(),
         send_lateness: st.send.percentiles(),
