@@ -13,5 +13,6 @@ pub mod paper_cases;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 
 pub use scenario::{Scenario, ScenarioError};

@@ -80,6 +80,45 @@ struct Cli {
     command: Command,
 }
 
+/// Arguments of `armloop sweep`.
+#[derive(Args)]
+struct SweepArgs {
+    #[command(subcommand)]
+    merge: Option<SweepCommand>,
+    /// Scenario file (TOML): the base every point changes.
+    scenario: Option<PathBuf>,
+    /// An axis: `path=start:stop:step` or `path=a,b,c` (paths as the scenario's errors name
+    /// them, e.g. jacobian_error.k, controller.relaxation, controller.law). Repeatable.
+    #[arg(long)]
+    grid: Vec<String>,
+    /// Output directory (results.csv, sweep.json, summary.json, map.svg); a stopped sweep run
+    /// again on it resumes.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run only shard I of N (0 ≤ I < N: points whose index is I mod N).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Threads (default: one per CPU).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Join the shards of one sweep; reports what is missing or given twice.
+    Merge {
+        /// The shards' output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// The base scenario, for the stability boundary in the summary and map.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+    },
+}
+
 /// Arguments of `armloop run`.
 #[derive(Args)]
 struct RunArgs {
@@ -177,6 +216,9 @@ enum Command {
     /// Run plant and controller as two processes (over iceoryx2, UDP or a Unix socket) and
     /// print the timing report.
     Run(RunArgs),
+    /// Sweep scenario fields over a grid in parallel (`sweep merge DIR...` joins shards).
+    #[command(args_conflicts_with_subcommands = true)]
+    Sweep(SweepArgs),
     /// The plant process (started by `run`).
     Plant(PlantArgs),
     /// The controller process (started by `run`).
@@ -370,6 +412,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Run(a) => run_command(a),
+        Command::Sweep(a) => sweep_command(a),
         Command::Plant(a) => plant_command(a),
         Command::Controller(a) => controller_command(a),
         Command::Floor {
@@ -800,6 +843,111 @@ fn controller_command(a: ControllerArgs) -> ExitCode {
         Err(e) => {
             eprintln!("controller: error: {e}");
             ExitCode::from(1)
+        }
+    }
+}
+
+fn sweep_command(a: SweepArgs) -> ExitCode {
+    use armloop_sweep::grid::{Axis, Grid, Shard};
+    let print = |s: &armloop::sweep::SweepSummary, out: &Path| {
+        println!(
+            "{}: {} of {} points; {}",
+            s.scenario,
+            s.done,
+            s.points,
+            s.by_status
+                .iter()
+                .map(|(k, v)| format!("{v} {k}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if let Some(t) = &s.throughput {
+            println!(
+                "{} points in {:.1} s on {} thread(s): {:.1} points/s, {:.0} simulated s/s per thread",
+                t.points, t.wall_s, s.threads, t.points_per_s, t.simulated_s_per_s_per_thread
+            );
+        }
+        if let Some(b) = &s.boundary {
+            println!(
+                "against k = 1 − λ/2: {} of {} points on the wrong side, {} on the boundary itself",
+                b.wrong_side.len(),
+                b.points,
+                b.on_boundary.len()
+            );
+        }
+        println!(
+            "wrote {}/{{results.csv,sweep.json,summary.json,map.svg}}",
+            out.display()
+        );
+    };
+    if let Some(SweepCommand::Merge {
+        dirs,
+        out,
+        scenario,
+    }) = a.merge
+    {
+        let sc = match scenario.as_deref().map(load) {
+            Some(None) => return ExitCode::from(2),
+            Some(Some(sc)) => Some(sc),
+            None => None,
+        };
+        return match armloop::sweep::merge(&dirs, sc.as_ref(), &out) {
+            Ok(s) => {
+                print(&s, &out);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
+    let Some(scenario) = a.scenario else {
+        eprintln!("error: sweep needs a scenario file (or `sweep merge DIR...`)");
+        return ExitCode::from(2);
+    };
+    let Some(sc) = load(&scenario) else {
+        return ExitCode::from(2);
+    };
+    let mut axes = Vec::new();
+    for g in &a.grid {
+        match Axis::parse(g) {
+            Ok(x) => axes.push(x),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    if axes.is_empty() {
+        eprintln!("error: --grid: at least one axis (path=start:stop:step or path=a,b,c)");
+        return ExitCode::from(2);
+    }
+    let shard = match a.shard.as_deref().map(Shard::parse) {
+        None => Shard::ALL,
+        Some(Ok(s)) => s,
+        Some(Err(e)) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let out = a
+        .out
+        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, "-sweep"));
+    let dir = scenario.parent().map(Path::to_path_buf).unwrap_or_default();
+    match armloop::sweep::sweep(&sc, &dir, Grid::new(axes), shard, a.threads, &out) {
+        Ok(s) => {
+            print(&s, &out);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            // A bad path or value is found before anything runs; anything else is a failure.
+            if e.starts_with("at ") || e.starts_with("--grid") {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
         }
     }
 }

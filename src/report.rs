@@ -909,3 +909,128 @@ pub fn write_latency_plot(
     };
     draw().map_err(|e| std::io::Error::other(e.to_string()))
 }
+
+/// The map of a sweep over two numeric axes (`axes`: their indices in the grid): each point a
+/// cell coloured by log₁₀ of its RMS error over the last second (blue small, red large), a
+/// black cross where the run did not finish `ok` (diverged, or the reflex's safe stop), and,
+/// with `boundary` = (k, λ) axes, the analytic stability boundary k = 1 − λ/2 of the causal
+/// law. With more than two axes, the first point of each cell is drawn.
+pub fn write_sweep_map(
+    path: &Path,
+    title: &str,
+    grid: &armloop_sweep::grid::Grid,
+    rows: &[(usize, Vec<String>)],
+    axes: (usize, usize),
+    boundary: Option<(usize, usize)>,
+) -> std::io::Result<()> {
+    use plotters::prelude::*;
+    let (xi, yi) = axes;
+    let nums = |i: usize| -> Vec<f64> {
+        grid.axes[i]
+            .values
+            .iter()
+            .filter_map(|v| match v {
+                armloop_sweep::grid::Value::Num(x) => Some(*x),
+                armloop_sweep::grid::Value::Text(_) => None,
+            })
+            .collect()
+    };
+    let (xs, ys) = (nums(xi), nums(yi));
+    let step = |v: &[f64]| {
+        v.windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .filter(|d| *d > 0.0)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (dx, dy) = (step(&xs), step(&ys));
+    let dx = if dx.is_finite() { dx } else { 1.0 };
+    let dy = if dy.is_finite() { dy } else { 1.0 };
+    let lo = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = |v: &[f64]| v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let n_axes = grid.axes.len();
+    let cell = |r: &(usize, Vec<String>)| -> Option<(f64, f64, f64, bool)> {
+        let c = &r.1;
+        let x = c[xi].parse::<f64>().ok()?;
+        let y = c[yi].parse::<f64>().ok()?;
+        let ok = c[n_axes] == "ok";
+        let rms = c[n_axes + 5].parse::<f64>().unwrap_or(f64::NAN);
+        Some((x, y, rms, ok))
+    };
+    let cells: Vec<(f64, f64, f64, bool)> = rows.iter().filter_map(cell).collect();
+    let logs: Vec<f64> = cells
+        .iter()
+        .filter(|c| c.3 && c.2 > 0.0 && c.2.is_finite())
+        .map(|c| c.2.log10())
+        .collect();
+    let (lmin, lmax) = (
+        logs.iter().cloned().fold(f64::INFINITY, f64::min),
+        logs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let root = SVGBackend::new(path, (800, 700)).into_drawing_area();
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                lo(&xs) - dx / 2.0..hi(&xs) + dx / 2.0,
+                lo(&ys) - dy / 2.0..hi(&ys) + dy / 2.0,
+            )?;
+        chart
+            .configure_mesh()
+            .x_desc(grid.axes[xi].path.as_str())
+            .y_desc(grid.axes[yi].path.as_str())
+            .disable_mesh()
+            .draw()?;
+        let mut seen = std::collections::HashSet::new();
+        for &(x, y, rms, ok) in &cells {
+            if !seen.insert((x.to_bits(), y.to_bits())) {
+                continue;
+            }
+            let color = if ok && rms > 0.0 && rms.is_finite() && lmax > lmin {
+                let t = (rms.log10() - lmin) / (lmax - lmin);
+                HSLColor(0.66 * (1.0 - t), 0.8, 0.5).to_rgba()
+            } else if ok {
+                HSLColor(0.66, 0.8, 0.5).to_rgba()
+            } else {
+                RGBColor(235, 235, 235).to_rgba()
+            };
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+                color.filled(),
+            )))?;
+            if !ok {
+                chart.draw_series(std::iter::once(Cross::new((x, y), 4, BLACK)))?;
+            }
+        }
+        if let Some((k, l)) = boundary {
+            // k = 1 − λ/2, drawn in the map's axes (k and λ may be either).
+            let pts: Vec<(f64, f64)> = (0..=200)
+                .map(|i| {
+                    let lam = lo(&nums(l)) - dy
+                        + i as f64 / 200.0 * (hi(&nums(l)) - lo(&nums(l)) + 2.0 * dy);
+                    let kv = 1.0 - lam / 2.0;
+                    if (k, l) == (xi, yi) {
+                        (kv, lam)
+                    } else {
+                        (lam, kv)
+                    }
+                })
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts, BLACK.stroke_width(2)))?
+                .label("k = 1 − λ/2 (|1 − g| = 1, g = λ/(1 − k))")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| std::io::Error::other(e.to_string()))
+}

@@ -1,0 +1,394 @@
+//! `armloop sweep`: a scenario's parameters over a grid (any field, by the dotted path the
+//! error messages use), every point validated before anything runs, the points run in
+//! parallel through `sim`, one row of metrics each (`results.csv`), a `summary.json` and a
+//! map (`map.svg`). The mechanism (grid, shards, runner, resumable results, merge) is
+//! `armloop-sweep`; this file is what a point of a scenario means.
+use crate::report::Summarizer;
+use crate::scenario::{JacobianErrorSpec, LawKind, Scenario};
+use armloop_plant::Status;
+use armloop_sweep::grid::{Axis, Grid, Shard, Value};
+use armloop_sweep::results::{self, Manifest, Results, Row};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The metric columns of `results.csv`, after the parameters.
+pub const METRICS: [&str; 8] = [
+    "status",
+    "diverged_at",
+    "overshoot",
+    "overshoot_time",
+    "settling_time",
+    "rms_last_second",
+    "max_abs_tau",
+    "simulated_s",
+];
+
+/// A scenario and how to vary it.
+pub struct Base {
+    value: toml::Value,
+    dir: PathBuf,
+    name: String,
+}
+
+impl Base {
+    /// The scenario `sc`, loaded from a file in `dir` (relative paths resolve there).
+    pub fn new(sc: &Scenario, dir: &Path) -> Result<Self, String> {
+        Ok(Self {
+            value: toml::Value::try_from(sc).map_err(|e| e.to_string())?,
+            dir: dir.to_path_buf(),
+            name: sc.name.clone(),
+        })
+    }
+
+    /// The scenario at one point: each path set to its value, then parsed and validated as a
+    /// scenario file is, so that a bad value gets the file's own one-line error.
+    pub fn at(&self, axes: &[Axis], values: &[Value]) -> Result<Scenario, String> {
+        let mut v = self.value.clone();
+        for (a, x) in axes.iter().zip(values) {
+            set(&mut v, &a.path, x).map_err(|e| format!("--grid {}={x}: {e}", a.path))?;
+        }
+        let text = toml::to_string(&v).map_err(|e| e.to_string())?;
+        Scenario::parse_in(&text, &self.dir).map_err(|e| {
+            let at: Vec<String> = axes
+                .iter()
+                .zip(values)
+                .map(|(a, x)| format!("{}={x}", a.path))
+                .collect();
+            format!("at {}: {e}", at.join(" "))
+        })
+    }
+}
+
+/// Sets the dotted `path` of `root` to `x`, creating tables on the way (a section the file
+/// left out); an integer where the file had one.
+fn set(root: &mut toml::Value, path: &str, x: &Value) -> Result<(), String> {
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut at = root;
+    for (i, p) in parts.iter().enumerate() {
+        let table = at
+            .as_table_mut()
+            .ok_or_else(|| format!("`{}` is not a section", parts[..i].join(".")))?;
+        if i + 1 == parts.len() {
+            let new = match x {
+                Value::Text(s) => toml::Value::String(s.clone()),
+                Value::Num(n) => match table.get(*p) {
+                    Some(toml::Value::Integer(_)) if n.fract() == 0.0 && n.abs() < 9e15 => {
+                        toml::Value::Integer(*n as i64)
+                    }
+                    _ => toml::Value::Float(*n),
+                },
+            };
+            table.insert(p.to_string(), new);
+            return Ok(());
+        }
+        at = table
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::map::Map::new()));
+    }
+    Ok(())
+}
+
+/// What one point gave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointResult {
+    /// `ok`, `diverged` or `safe stop` (the safety layer's reflex or a limit ended the run).
+    pub status: &'static str,
+    /// When it diverged or the safe stop began, s.
+    pub diverged_at: Option<f64>,
+    /// Overshoot of the position error (the `norm` axis of `summary.json`), m.
+    pub overshoot: f64,
+    /// When, s.
+    pub overshoot_time: Option<f64>,
+    /// Settling time to 2 %, s.
+    pub settling_time: Option<f64>,
+    /// RMS of the position error over the last second, m.
+    pub rms_last_second: f64,
+    /// Largest |τ| over the joints, N·m.
+    pub max_abs_tau: f64,
+    /// Simulated time run, s.
+    pub simulated_s: f64,
+}
+
+impl PointResult {
+    /// The CSV cells (shortest round-trip decimals; empty for none).
+    pub fn cells(&self) -> Vec<String> {
+        let o = |x: Option<f64>| x.map_or(String::new(), |x| x.to_string());
+        vec![
+            self.status.to_string(),
+            o(self.diverged_at),
+            self.overshoot.to_string(),
+            o(self.overshoot_time),
+            o(self.settling_time),
+            self.rms_last_second.to_string(),
+            self.max_abs_tau.to_string(),
+            self.simulated_s.to_string(),
+        ]
+    }
+}
+
+/// Runs one point (a whole `sim`, streamed: constant memory).
+pub fn run_point(sc: &Scenario) -> Result<PointResult, String> {
+    let (n, d) = sc.dims();
+    let mut s = Summarizer::new(n, d);
+    let (status, safety) = crate::sim::simulate_each(sc, &mut |r| {
+        s.push(r);
+        true
+    })
+    .map_err(|e| e.to_string())?;
+    let sum = s.finish(&sc.name, status, Some(safety));
+    let latched = sum.safe_stop.as_ref().filter(|st| st.cause.is_some());
+    let (status, at) = match status {
+        Status::Diverged(dv) => ("diverged", Some(dv.t)),
+        Status::Ok => match latched {
+            Some(st) => ("safe stop", Some(st.t)),
+            None => ("ok", None),
+        },
+    };
+    Ok(PointResult {
+        status,
+        diverged_at: at,
+        overshoot: sum.norm.overshoot,
+        overshoot_time: sum.norm.overshoot_time,
+        settling_time: sum.norm.settling_time,
+        rms_last_second: sum.norm.rms_last_second,
+        max_abs_tau: sum.max_abs_tau.iter().cloned().fold(0.0, f64::max),
+        simulated_s: sum.duration,
+    })
+}
+
+/// What `summary.json` of a sweep holds.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepSummary {
+    /// The scenario's name.
+    pub scenario: String,
+    /// Points in the grid.
+    pub points: usize,
+    /// Points in this directory's results.
+    pub done: usize,
+    /// Points by status.
+    pub by_status: std::collections::BTreeMap<String, usize>,
+    /// Threads of this run (0 for a merge).
+    pub threads: usize,
+    /// Points run now, their wall time, points per second and simulated seconds per second
+    /// per thread (None for a merge).
+    pub throughput: Option<Throughput>,
+    /// For a (k, λ) grid of the scalar Jacobian error and the paper's law: the points on the
+    /// wrong side of the analytic boundary k = 1 − λ/2.
+    pub boundary: Option<Boundary>,
+}
+
+/// How fast a sweep ran.
+#[derive(Clone, Debug, Serialize)]
+pub struct Throughput {
+    /// Points run in this invocation.
+    pub points: usize,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Points per second.
+    pub points_per_s: f64,
+    /// Simulated seconds per wall second per thread.
+    pub simulated_s_per_s_per_thread: f64,
+}
+
+/// The stability map against the theory.
+#[derive(Clone, Debug, Serialize)]
+pub struct Boundary {
+    /// Points compared.
+    pub points: usize,
+    /// Points the theory calls stable (g = λ/(1 − k) < 2) that did not finish `ok`, or that it
+    /// calls unstable that did.
+    pub wrong_side: Vec<(f64, f64, String)>,
+    /// Points on the boundary itself (|g − 2| < 1e-9: |1 − g| = 1, marginal), with how they
+    /// ended; neither side claims them.
+    pub on_boundary: Vec<(f64, f64, String)>,
+}
+
+/// The axes the analytic boundary speaks of, if the grid has them and the base scenario is
+/// the scalar error under the paper's law: (index of k, index of λ).
+pub fn boundary_axes(grid: &Grid, sc: &Scenario) -> Option<(usize, usize)> {
+    let k = grid
+        .axes
+        .iter()
+        .position(|a| a.path == "jacobian_error.k")?;
+    let l = grid
+        .axes
+        .iter()
+        .position(|a| a.path == "controller.relaxation")?;
+    let law_swept = grid.axes.iter().any(|a| a.path == "controller.law");
+    let scalar = matches!(sc.jacobian_error, JacobianErrorSpec::Scalar { .. });
+    (scalar && !law_swept && sc.controller.law == LawKind::Paper).then_some((k, l))
+}
+
+/// Compares `rows` with the boundary k = 1 − λ/2.
+pub fn compare(grid: &Grid, rows: &[Row], k: usize, l: usize) -> Boundary {
+    let mut wrong = Vec::new();
+    let mut on = Vec::new();
+    let num = |c: &str| c.parse::<f64>().ok();
+    let mut n = 0;
+    for (_, cells) in rows {
+        let (Some(kv), Some(lv)) = (num(&cells[k]), num(&cells[l])) else {
+            continue;
+        };
+        let status = &cells[grid.axes.len()];
+        n += 1;
+        let g = lv / (1.0 - kv);
+        if (g - 2.0).abs() < 1e-9 {
+            on.push((kv, lv, status.clone()));
+            continue;
+        }
+        let stable_theory = g < 2.0;
+        if stable_theory != (status == "ok") {
+            wrong.push((kv, lv, status.clone()));
+        }
+    }
+    Boundary {
+        points: n,
+        wrong_side: wrong,
+        on_boundary: on,
+    }
+}
+
+/// Writes `summary.json` and `map.svg` for the rows of a complete grid.
+pub fn finish(
+    out: &Path,
+    manifest: &Manifest,
+    rows: &[Row],
+    sc: Option<&Scenario>,
+    threads: usize,
+    throughput: Option<Throughput>,
+) -> Result<SweepSummary, String> {
+    let grid = &manifest.grid;
+    let mut by_status = std::collections::BTreeMap::new();
+    for (_, c) in rows {
+        *by_status.entry(c[grid.axes.len()].clone()).or_insert(0) += 1;
+    }
+    let bk = sc.and_then(|sc| boundary_axes(grid, sc));
+    let boundary = bk.map(|(k, l)| compare(grid, rows, k, l));
+    let summary = SweepSummary {
+        scenario: manifest.label.clone(),
+        points: grid.len(),
+        done: rows.len(),
+        by_status,
+        threads,
+        throughput,
+        boundary,
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), json).map_err(|e| e.to_string())?;
+    let numeric: Vec<usize> = (0..grid.axes.len())
+        .filter(|&i| {
+            grid.axes[i]
+                .values
+                .iter()
+                .all(|v| matches!(v, Value::Num(_)))
+        })
+        .collect();
+    if numeric.len() >= 2 && rows.len() == grid.len() {
+        crate::report::write_sweep_map(
+            &out.join("map.svg"),
+            &format!("{}: RMS error over the last second", manifest.label),
+            grid,
+            rows,
+            (numeric[0], numeric[1]),
+            bk,
+        )
+        .map_err(|e| format!("map.svg: {e}"))?;
+    }
+    Ok(summary)
+}
+
+/// `armloop sweep`: validates every point, then runs this shard's points not yet in `out`.
+pub fn sweep(
+    sc: &Scenario,
+    dir: &Path,
+    grid: Grid,
+    shard: Shard,
+    threads: usize,
+    out: &Path,
+) -> Result<SweepSummary, String> {
+    grid.validate().map_err(|e| e.to_string())?;
+    let base = Base::new(sc, dir)?;
+    let indices: Vec<usize> = shard.indices(grid.len()).collect();
+    // Every point first: a bad path or value is one line before anything runs.
+    for &i in &indices {
+        base.at(&grid.axes, &grid.point(i))?;
+    }
+    let manifest = Manifest {
+        grid: grid.clone(),
+        shard,
+        metrics: METRICS.iter().map(|s| s.to_string()).collect(),
+        label: base.name.clone(),
+    };
+    let mut results = Results::open(out, &manifest)?;
+    let todo: Vec<usize> = indices
+        .iter()
+        .copied()
+        .filter(|i| !results.done.contains(i))
+        .collect();
+    armloop_rt::os::stop_flag();
+    let threads = if threads == 0 {
+        armloop_rt::os::cpus()
+    } else {
+        threads
+    };
+    let t0 = std::time::Instant::now();
+    let mut simulated = 0.0;
+    let ran = armloop_sweep::run::run(
+        &todo,
+        threads,
+        |i| {
+            let values = grid.point(i);
+            let sc = base.at(&grid.axes, &values)?;
+            let r = run_point(&sc)?;
+            let mut cells: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+            cells.extend(r.cells());
+            Ok::<_, String>((cells, r.simulated_s))
+        },
+        armloop_rt::os::stop_requested,
+        |i, r: Result<(Vec<String>, f64), String>| {
+            let (cells, s) = r?;
+            simulated += s;
+            results.push(i, &cells)
+        },
+    )
+    .map_err(|e| match e {
+        armloop_sweep::run::RunError::Pool(e) => e,
+        armloop_sweep::run::RunError::Done(e) => e,
+    })?;
+    let wall = t0.elapsed().as_secs_f64();
+    let throughput = (ran.done > 0).then(|| Throughput {
+        points: ran.done,
+        wall_s: wall,
+        points_per_s: ran.done as f64 / wall,
+        simulated_s_per_s_per_thread: simulated / wall / threads as f64,
+    });
+    let mut rows = results::read_rows(out, manifest.header().len())?;
+    rows.sort_by_key(|r| r.0);
+    let mut s = finish(out, &manifest, &rows, Some(sc), threads, throughput)?;
+    if ran.skipped > 0 {
+        s.done = rows.len();
+        eprintln!(
+            "sweep: stopped by a signal with {} of {} points to go; run it again to resume",
+            ran.skipped,
+            indices.len()
+        );
+    }
+    Ok(s)
+}
+
+/// `armloop sweep merge`: joins shard directories into `out`.
+pub fn merge(
+    dirs: &[PathBuf],
+    sc_for_boundary: Option<&Scenario>,
+    out: &Path,
+) -> Result<SweepSummary, String> {
+    let refs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+    let (manifest, rows) = results::merge(&refs)?;
+    let mut w = Results::open(out, &manifest)?;
+    for (i, cells) in &rows {
+        if !w.done.contains(i) {
+            w.push(*i, cells)?;
+        }
+    }
+    finish(out, &manifest, &rows, sc_for_boundary, 0, None)
+}
