@@ -760,6 +760,19 @@ fn run_command(a: RunArgs) -> ExitCode {
     }
 }
 
+/// A loop process's scenario and the run's token (from the environment); None after printing
+/// the one-line error of either (exit code 2).
+fn loop_inputs(scenario: &Path) -> Option<(Scenario, u64)> {
+    let sc = load(scenario)?;
+    match armloop::ipc::run_token_from_env() {
+        Ok(t) => Some((sc, t)),
+        Err(e) => {
+            eprintln!("error: {e}");
+            None
+        }
+    }
+}
+
 fn plant_command(a: PlantArgs) -> ExitCode {
     let PlantArgs {
         scenario,
@@ -769,15 +782,8 @@ fn plant_command(a: PlantArgs) -> ExitCode {
         rt,
         link,
     } = a;
-    let Some(sc) = load(&scenario) else {
+    let Some((sc, token)) = loop_inputs(&scenario) else {
         return ExitCode::from(2);
-    };
-    let token = match armloop::ipc::run_token_from_env() {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
     };
     let opts = PlantOptions {
         token,
@@ -814,15 +820,8 @@ fn controller_command(a: ControllerArgs) -> ExitCode {
         rt,
         link,
     } = a;
-    let Some(sc) = load(&scenario) else {
+    let Some((sc, token)) = loop_inputs(&scenario) else {
         return ExitCode::from(2);
-    };
-    let token = match armloop::ipc::run_token_from_env() {
-        Ok(t) => t,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
     };
     let opts = ControllerOptions {
         token,

@@ -106,6 +106,24 @@ impl Socket {
         }
     }
 
+    /// Sends one message; a full or refused socket loses it (the other side misses it, as it
+    /// would a lost packet on a network, and the deadline judges); any other error is one.
+    #[inline]
+    fn send_lossy(&self, b: &[u8]) -> Result<(), LinkError> {
+        match self.send(b) {
+            Ok(_) => Ok(()),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::WouldBlock | ErrorKind::ConnectionRefused
+                ) =>
+            {
+                Ok(())
+            }
+            Err(e) => Err(format!("send: {e}")),
+        }
+    }
+
     /// One datagram, if one is waiting. A refused send (the peer is not there yet, or gone)
     /// reads as nothing waiting: the loops' timeouts judge an absent peer.
     #[inline]
@@ -177,20 +195,7 @@ impl SocketPlant {
 impl PlantLink for SocketPlant {
     #[inline]
     fn publish(&mut self, s: &PlantState) -> Result<(), LinkError> {
-        match self.socket.send(&s.to_le_bytes()) {
-            Ok(_) => Ok(()),
-            // A full or refused socket loses this state: the controller misses it, as it
-            // would a lost packet on a network, and the deadline judges.
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::ConnectionRefused
-                ) =>
-            {
-                Ok(())
-            }
-            Err(e) => Err(format!("send: {e}")),
-        }
+        self.socket.send_lossy(&s.to_le_bytes())
     }
 
     #[inline]
@@ -279,18 +284,7 @@ impl ControllerLink for SocketController {
 
     #[inline]
     fn publish(&mut self, c: &TorqueCommand) -> Result<(), LinkError> {
-        match self.socket.send(&c.to_le_bytes()) {
-            Ok(_) => Ok(()),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    ErrorKind::WouldBlock | ErrorKind::ConnectionRefused
-                ) =>
-            {
-                Ok(())
-            }
-            Err(e) => Err(format!("send: {e}")),
-        }
+        self.socket.send_lossy(&c.to_le_bytes())
     }
 
     fn block(&mut self, timeout_ns: u64) -> Result<(), LinkError> {
