@@ -10,6 +10,7 @@ pub mod golden;
 pub mod ipc;
 pub mod output;
 pub mod paper_cases;
+pub mod replay;
 pub mod report;
 pub mod scenario;
 pub mod sim;

@@ -119,6 +119,26 @@ enum SweepCommand {
     },
 }
 
+/// Arguments of `armloop replay`.
+#[derive(Args)]
+struct ReplayArgs {
+    /// A directory written by `sim` or `run` (its log.csv and scenario.toml).
+    dir: PathBuf,
+    /// The scenario whose controller to replay (default: the directory's scenario.toml).
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// The law instead of the scenario's: paper, naive or exact (as --set controller.law=…).
+    #[arg(long)]
+    law: Option<String>,
+    /// Change one scenario field: `path=value` (paths as the scenario's errors name them, e.g.
+    /// controller.kp=120). Repeatable.
+    #[arg(long = "set")]
+    set: Vec<String>,
+    /// Output directory (replay.csv, replay.json; default: out/<scenario name>-replay).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
 /// Arguments of `armloop run`.
 #[derive(Args)]
 struct RunArgs {
@@ -219,6 +239,9 @@ enum Command {
     /// Sweep scenario fields over a grid in parallel (`sweep merge DIR...` joins shards).
     #[command(args_conflicts_with_subcommands = true)]
     Sweep(SweepArgs),
+    /// Feed a recorded `sim` or `run` through a controller again, tick by tick, and compare
+    /// its torques with the recorded ones (replay.csv, replay.json).
+    Replay(ReplayArgs),
     /// The plant process (started by `run`).
     Plant(PlantArgs),
     /// The controller process (started by `run`).
@@ -413,6 +436,7 @@ fn main() -> ExitCode {
         }
         Command::Run(a) => run_command(a),
         Command::Sweep(a) => sweep_command(a),
+        Command::Replay(a) => replay_command(a),
         Command::Plant(a) => plant_command(a),
         Command::Controller(a) => controller_command(a),
         Command::Floor {
@@ -511,6 +535,7 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
     let (n, d) = sc.dims();
     let mut sink = report::LogSink::create(&dir, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", dir.display()))?;
+    sc.write_recorded(&dir)?;
     let mut io_error = None;
     // SIGINT or SIGTERM: stop after the tick, and write what ran.
     armloop_rt::os::stop_flag();
@@ -548,7 +573,7 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
         println!("  peak resident memory {kib} KiB");
     }
     println!(
-        "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg",
+        "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg, {0}/scenario.toml",
         dir.display()
     );
     Ok(())
@@ -842,6 +867,67 @@ fn controller_command(a: ControllerArgs) -> ExitCode {
         Err(e) => {
             eprintln!("controller: error: {e}");
             ExitCode::from(1)
+        }
+    }
+}
+
+/// The scenario of a replay: `--scenario` or the recorded one, with `--law` and `--set`
+/// applied (each checked as a scenario file is).
+fn replay_scenario(a: &ReplayArgs) -> Result<Scenario, String> {
+    let path = a
+        .scenario
+        .clone()
+        .unwrap_or_else(|| a.dir.join("scenario.toml"));
+    let sc = Scenario::load(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut sets: Vec<(&str, String)> = a.set.iter().map(|s| ("--set", s.clone())).collect();
+    if let Some(law) = &a.law {
+        sets.push(("--law", format!("controller.law={law}")));
+    }
+    if sets.is_empty() {
+        return Ok(sc);
+    }
+    let base = armloop::sweep::Base::new(&sc, &sc.dir)?;
+    let mut axes = Vec::new();
+    for (flag, spec) in &sets {
+        let axis = armloop_sweep::grid::Axis::parse_as(flag, spec).map_err(|e| e.to_string())?;
+        if axis.values.len() != 1 {
+            return Err(format!("{flag} `{spec}`: one value, not a range or a list"));
+        }
+        axes.push(axis);
+    }
+    let values: Vec<_> = axes.iter().map(|a| a.values[0].clone()).collect();
+    base.at_as("--set", &axes, &values)
+}
+
+fn replay_command(a: ReplayArgs) -> ExitCode {
+    let sc = match replay_scenario(&a) {
+        Ok(sc) => sc,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, "-replay"));
+    let _lock = match armloop::output::OutputLock::acquire(&out) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    match armloop::replay::replay_dir(&sc, &a.dir, &out) {
+        Ok(r) => {
+            println!("{}", armloop::replay::describe(&r));
+            println!("  wrote {0}/replay.csv, {0}/replay.json", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            // A log or directory that cannot be read is bad input.
+            ExitCode::from(2)
         }
     }
 }

@@ -53,6 +53,13 @@ pub struct Row {
     pub tau: Vec<f64>,
     /// Controller flags.
     pub flags: u16,
+    /// The reference clock the controller sampled its trajectory at, ticks.
+    pub ref_tick: u64,
+    /// The plant reported its safe stop to the controller with this tick's state.
+    pub safe_stop_in: bool,
+    /// The controller's command that reached the plant in time (torque, flags); None: none
+    /// did.
+    pub command: Option<(Vec<f64>, u16)>,
 }
 
 impl Row {
@@ -73,6 +80,9 @@ impl Row {
             e: v(task_error(&r.out.reference, &m.x).as_slice()),
             tau: v(r.out.tau.as_slice()),
             flags: r.out.flags,
+            ref_tick: r.out.replay.ref_tick,
+            safe_stop_in: r.out.replay.safe_stop,
+            command: r.out.replay.command.map(|(t, f)| (v(t.as_slice()), f)),
         }
     }
 
@@ -565,8 +575,10 @@ pub fn summarize(name: &str, run: &Log) -> Summary {
 }
 
 /// The per-tick CSV, written row by row: t, q1…, qd1…, qdd1…, x1…, xd1…, xdd1…, xref1…, e1…,
-/// e_norm, tau1…, flags. Floats are written as the shortest decimal that parses back to the
-/// same bits.
+/// e_norm, tau1…, flags, then what a replay needs: tick, ref_tick, safe_stop_in, cmd1…,
+/// cmd_flags (the cmd fields empty at a tick without a command in time). Floats are written
+/// as the shortest decimal that parses back to the same bits (ryu), so that a replay reads
+/// exactly what ran; non-finite values as `NaN`, `inf`, `-inf`.
 pub struct CsvLog {
     w: csv::Writer<std::fs::File>,
     buf: ryu::Buffer,
@@ -579,22 +591,7 @@ impl CsvLog {
         let mut w = csv::WriterBuilder::new()
             .buffer_capacity(1 << 16)
             .from_writer(std::fs::File::create(path)?);
-        let mut head = vec!["t".to_string()];
-        for (name, len) in [
-            ("q", n),
-            ("qd", n),
-            ("qdd", n),
-            ("x", d),
-            ("xd", d),
-            ("xdd", d),
-            ("xref", d),
-            ("e", d),
-        ] {
-            head.extend((1..=len).map(|i| format!("{name}{i}")));
-        }
-        head.push("e_norm".into());
-        head.extend((1..=n).map(|i| format!("tau{i}")));
-        head.push("flags".into());
+        let head = log_header(n, d);
         w.write_record(&head)?;
         Ok(Self {
             w,
@@ -607,13 +604,7 @@ impl CsvLog {
     pub fn write(&mut self, r: &Row) -> std::io::Result<()> {
         self.rec.clear();
         let (buf, rec) = (&mut self.buf, &mut self.rec);
-        let mut put = |x: f64| {
-            rec.push(if x.is_finite() {
-                buf.format_finite(x).to_string()
-            } else {
-                x.to_string()
-            })
-        };
+        let mut put = |x: f64| rec.push(float_text(buf, x));
         put(r.t);
         for v in [&r.q, &r.qd, &r.qdd, &r.x, &r.xd, &r.xdd, &r.reference, &r.e] {
             v.iter().for_each(|x| put(*x));
@@ -621,6 +612,16 @@ impl CsvLog {
         put(r.position_error());
         r.tau.iter().for_each(|x| put(*x));
         rec.push(r.flags.to_string());
+        rec.push(r.k.to_string());
+        rec.push(r.ref_tick.to_string());
+        rec.push(u8::from(r.safe_stop_in).to_string());
+        match &r.command {
+            Some((tau, flags)) => {
+                rec.extend(tau.iter().map(|x| float_text(buf, *x)));
+                rec.push(flags.to_string());
+            }
+            None => rec.extend((0..=r.tau.len()).map(|_| String::new())),
+        }
         self.w.write_record(&*rec)?;
         Ok(())
     }
@@ -629,6 +630,199 @@ impl CsvLog {
     pub fn flush(&mut self) -> std::io::Result<()> {
         // csv's flush writes its buffer and flushes the file under it.
         self.w.flush()
+    }
+}
+
+/// The columns of `log.csv` for `n` joints and `d` task dimensions (see [`CsvLog`]).
+pub fn log_header(n: usize, d: usize) -> Vec<String> {
+    let mut head = vec!["t".to_string()];
+    for (name, len) in [
+        ("q", n),
+        ("qd", n),
+        ("qdd", n),
+        ("x", d),
+        ("xd", d),
+        ("xdd", d),
+        ("xref", d),
+        ("e", d),
+    ] {
+        head.extend((1..=len).map(|i| format!("{name}{i}")));
+    }
+    head.push("e_norm".into());
+    head.extend((1..=n).map(|i| format!("tau{i}")));
+    head.push("flags".into());
+    head.extend(["tick", "ref_tick", "safe_stop_in"].map(String::from));
+    head.extend((1..=n).map(|i| format!("cmd{i}")));
+    head.push("cmd_flags".into());
+    head
+}
+
+/// A `log.csv` read back row by row (constant memory), exactly as it was written: every
+/// float parses to the bits that ran.
+pub struct LogReader {
+    rows: csv::StringRecordsIntoIter<std::fs::File>,
+    path: String,
+    /// Joints.
+    pub n: usize,
+    /// Task dimensions.
+    pub d: usize,
+    line: u64,
+}
+
+impl LogReader {
+    /// Opens `path` and reads its header; the joint and task counts come from it. An error
+    /// is one line naming the file and what is wrong.
+    pub fn open(path: &Path) -> Result<Self, String> {
+        let name = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| format!("{name}: {e}"))?;
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(file);
+        let head: Vec<String> = r
+            .headers()
+            .map_err(|e| format!("{name}: {e}"))?
+            .iter()
+            .map(String::from)
+            .collect();
+        let count = |prefix: &str| {
+            head.iter()
+                .filter(|h| {
+                    h.strip_prefix(prefix)
+                        .is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()))
+                })
+                .count()
+        };
+        let (n, d) = (count("q"), count("x"));
+        if n == 0 || d == 0 {
+            return Err(format!(
+                "{name}: not an armloop log (no columns q1… and x1…)"
+            ));
+        }
+        let want = log_header(n, d);
+        if let Some(missing) = want.iter().find(|w| !head.contains(w)) {
+            return Err(format!(
+                "{name}: no column `{missing}`: the log was written by another armloop                  version; record it again"
+            ));
+        }
+        if head != want {
+            return Err(format!(
+                "{name}: the columns are not in the order armloop writes them"
+            ));
+        }
+        Ok(Self {
+            rows: r.into_records(),
+            path: name,
+            n,
+            d,
+            line: 1,
+        })
+    }
+
+    /// The next row, or an error naming its line and column.
+    pub fn next_row(&mut self) -> Option<Result<Row, String>> {
+        let rec = self.rows.next()?;
+        self.line += 1;
+        Some(
+            rec.map_err(|e| format!("{}: {e}", self.path))
+                .and_then(|r| self.parse(&r)),
+        )
+    }
+
+    fn parse(&self, r: &csv::StringRecord) -> Result<Row, String> {
+        let (n, d) = (self.n, self.d);
+        let head = log_header(n, d);
+        if r.len() != head.len() {
+            return Err(format!(
+                "{} line {}: {} fields, the header has {}",
+                self.path,
+                self.line,
+                r.len(),
+                head.len()
+            ));
+        }
+        let at = |i: usize| -> Result<&str, String> {
+            r.get(i).ok_or_else(|| {
+                format!(
+                    "{} line {}: column `{}` is missing",
+                    self.path, self.line, head[i]
+                )
+            })
+        };
+        let bad = |i: usize, what: &str| {
+            format!(
+                "{} line {}: column `{}`: `{}` is not {what}",
+                self.path,
+                self.line,
+                head[i],
+                r.get(i).unwrap_or("")
+            )
+        };
+        let float = |i: usize| -> Result<f64, String> {
+            at(i)?.parse::<f64>().map_err(|_| bad(i, "a number"))
+        };
+        let int = |i: usize| -> Result<u64, String> {
+            at(i)?
+                .parse::<u64>()
+                .map_err(|_| bad(i, "an unsigned integer"))
+        };
+        let mut i = 0;
+        let mut floats = |len: usize| -> Result<Vec<f64>, String> {
+            let v = (i..i + len).map(float).collect();
+            i += len;
+            v
+        };
+        let t = floats(1)?[0];
+        let (q, qd, qdd) = (floats(n)?, floats(n)?, floats(n)?);
+        let (x, xd, xdd) = (floats(d)?, floats(d)?, floats(d)?);
+        let (reference, e) = (floats(d)?, floats(d)?);
+        let _e_norm = floats(1)?;
+        let tau = floats(n)?;
+        let flags_at = 1 + 3 * n + 5 * d + 1 + n;
+        let small = |i: usize| -> Result<u16, String> {
+            u16::try_from(int(i)?).map_err(|_| bad(i, "a 16-bit flag word"))
+        };
+        let flags = small(flags_at)?;
+        let k = int(flags_at + 1)?;
+        let ref_tick = int(flags_at + 2)?;
+        let safe_stop_in = match at(flags_at + 3)? {
+            "0" => false,
+            "1" => true,
+            _ => return Err(bad(flags_at + 3, "0 or 1")),
+        };
+        let cmd_at = flags_at + 4;
+        let command = if (cmd_at..=cmd_at + n).all(|i| r.get(i) == Some("")) {
+            None
+        } else {
+            let tau: Result<Vec<f64>, String> = (cmd_at..cmd_at + n).map(float).collect();
+            Some((tau?, small(cmd_at + n)?))
+        };
+        Ok(Row {
+            k,
+            t,
+            q,
+            qd,
+            qdd,
+            x,
+            xd,
+            xdd,
+            reference,
+            e,
+            tau,
+            flags,
+            ref_tick,
+            safe_stop_in,
+            command,
+        })
+    }
+}
+
+/// A float as the log writes it: the shortest decimal that parses back to the same bits, or
+/// `NaN`, `inf`, `-inf`.
+fn float_text(buf: &mut ryu::Buffer, x: f64) -> String {
+    if x.is_finite() {
+        buf.format_finite(x).to_string()
+    } else {
+        x.to_string()
     }
 }
 

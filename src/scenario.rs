@@ -605,6 +605,26 @@ impl Scenario {
         Self::parse_in(&text, &dir)
     }
 
+    /// The scenario as a file that stands on its own wherever it is put: its TOML, with the
+    /// URDF path made absolute. Runs write it beside their log (`scenario.toml`), for replay.
+    pub fn recorded(&self) -> Result<String, String> {
+        let mut sc = self.clone();
+        if let Some(p) = &sc.arm.path {
+            let full = self.dir.join(p);
+            sc.arm.path = Some(std::fs::canonicalize(&full).unwrap_or(full));
+        }
+        let text = toml::to_string(&sc).map_err(|e| format!("scenario.toml: {e}"))?;
+        Ok(format!(
+            "# The scenario this run ran, written by armloop (`armloop replay` reads it).\n{text}"
+        ))
+    }
+
+    /// Writes [`Scenario::recorded`] to `dir/scenario.toml`.
+    pub fn write_recorded(&self, dir: &Path) -> Result<(), String> {
+        let path = dir.join("scenario.toml");
+        std::fs::write(&path, self.recorded()?).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
     /// Parses and validates scenario text, with relative paths resolved against the current
     /// directory.
     pub fn parse(text: &str) -> Result<Self, ScenarioError> {

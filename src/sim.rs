@@ -8,7 +8,7 @@ use armloop_controller::{
     Command, Controller, ControllerState, Flags, Reference, Resume, ResumeState, Trajectory,
 };
 use armloop_plant::{run_each, Plant, Status, TickOutput};
-use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
 
 /// The controller of a scenario, in its configured precision, with its reference clock and
 /// state.
@@ -49,6 +49,7 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
         safe_stop: bool,
     ) -> (Command<T, N>, TickOutput<f64, N, D>) {
         let mc = m.cast::<T>();
+        let ref_tick = self.clock.clock;
         let (r, paused) = self.resume.reference(
             &mut self.clock,
             &self.trajectory,
@@ -60,10 +61,16 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
         let mut cmd = self.controller.step(&mut self.state, &mc, &r);
         cmd.flags.insert(paused);
         self.last_reference = Some(r);
+        let tau = cmd.tau.map(|x| x.to_f64());
         let out = TickOutput {
-            tau: cmd.tau.map(|x| x.to_f64()),
+            tau,
             flags: cmd.flags.bits(),
             reference: r.x.map(|x| x.to_f64()),
+            replay: ReplayInput {
+                ref_tick,
+                safe_stop,
+                command: Some((tau, cmd.flags.bits())),
+            },
         };
         (cmd, out)
     }
@@ -191,11 +198,17 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         |m| {
             // An outage: no state reaches the controller, no command the plant.
             if FaultSpec::active(&faults.outage, m.t) {
+                let stop = guard.safe_stop();
                 let (tau, flags) = guard.apply(m, None);
                 return TickOutput {
                     tau,
                     flags: flags.bits(),
                     reference,
+                    replay: ReplayInput {
+                        ref_tick: c.clock().clock,
+                        safe_stop: stop,
+                        command: None,
+                    },
                 };
             }
             let (_, mut out) = c.step(m, guard.safe_stop());

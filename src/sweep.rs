@@ -43,9 +43,14 @@ impl Base {
     /// The scenario at one point: each path set to its value, then parsed and validated as a
     /// scenario file is, so that a bad value gets the file's own one-line error.
     pub fn at(&self, axes: &[Axis], values: &[Value]) -> Result<Scenario, String> {
+        self.at_as("--grid", axes, values)
+    }
+
+    /// [`Base::at`], with errors that name the command-line flag `flag` the paths came from.
+    pub fn at_as(&self, flag: &str, axes: &[Axis], values: &[Value]) -> Result<Scenario, String> {
         let mut v = self.value.clone();
         for (a, x) in axes.iter().zip(values) {
-            set(&mut v, &a.path, x).map_err(|e| format!("--grid {}={x}: {e}", a.path))?;
+            set(&mut v, &a.path, x).map_err(|e| format!("{flag} {}={x}: {e}", a.path))?;
         }
         let text = toml::to_string(&v).map_err(|e| e.to_string())?;
         Scenario::parse_in(&text, &self.dir).map_err(|e| {

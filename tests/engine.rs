@@ -7,7 +7,6 @@ use armloop::arms::{dispatch, ArmModel, Arms, Visit};
 use armloop::ipc::plant_proc::{loop_config, write_log, SimArm};
 use armloop::report::{LogSink, Row};
 use armloop::Scenario;
-use armloop_plant::{TickOutput, TickRecord};
 use armloop_rt::alloc_count::{this_thread, Counting};
 use armloop_rt::plant_loop::{PlantEnd, TickLog};
 use armloop_rt::ring::LogRing;
@@ -71,15 +70,7 @@ impl Visit for InProcess {
         assert_eq!(s.stats.counts.misses, 0);
         let mut rows = Vec::new();
         while let Some(r) = rx.pop() {
-            rows.push(Row::of(&TickRecord {
-                k: r.k,
-                meas: r.meas,
-                out: TickOutput {
-                    tau: r.tau,
-                    flags: r.flags,
-                    reference: r.reference,
-                },
-            }));
+            rows.push(armloop::ipc::plant_proc::row_of(&r));
         }
         rows
     }

@@ -62,6 +62,33 @@ fn a_sweep_equals_the_single_runs_at_its_points() {
 }
 
 #[test]
+fn a_sweep_of_a_urdf_arm_equals_its_single_runs() {
+    // The Panda's pose task: nothing in the sweep is 2-link specific.
+    let dir = tempfile::tempdir().unwrap();
+    let mut sc = Scenario::load(Path::new("scenarios/panda-circle.toml")).unwrap();
+    sc.duration = 0.3;
+    let g = grid(&["controller.relaxation=0.1,0.5", "jacobian_error.k=0.2,0.5"]);
+    let s = sweep(&sc, &sc.dir, g.clone(), Shard::ALL, 2, dir.path()).unwrap();
+    assert_eq!((s.points, s.done), (4, 4));
+    let rows = csv(dir.path());
+    let b = Base::new(&sc, &sc.dir).unwrap();
+    for (i, row) in rows.iter().enumerate() {
+        let values = g.point(i);
+        let one = b.at(&g.axes, &values).unwrap();
+        assert_eq!(one.dims(), (7, 6));
+        assert_eq!(
+            one.controller.relaxation,
+            Some([0.1, 0.5][i / 2]),
+            "point {i}"
+        );
+        let mut cells: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+        cells.extend(run_point(&one).unwrap().cells());
+        assert_eq!(row[1..], cells[..], "point {i}");
+        assert_eq!(row[3], "ok", "point {i}: {row:?}");
+    }
+}
+
+#[test]
 fn shards_merge_into_the_whole_and_a_missing_one_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let sc = base(0.3);

@@ -33,7 +33,9 @@ struct Blend<T: Real, const D: usize> {
     e0: SVector<T, D>,
     e1: SVector<T, D>,
     e2: SVector<T, D>,
-    age: u32,
+    /// The clock at the re-arm: the blend's age is reference time since, so that it follows
+    /// the plant's clock even where a controller did not step on every state.
+    start: u64,
 }
 
 /// The clock's state.
@@ -117,17 +119,21 @@ impl Resume {
                 e0: task_error(&r.x, x),
                 e1: r.xd - xd,
                 e2: r.xdd - xdd,
-                age: 0,
+                start: s.clock,
             });
         }
         s.clock += 1;
-        let Some(b) = &mut s.blend else {
+        let Some(b) = s.blend else {
             return (r, Flags::empty());
         };
         let l = T::lit;
         let big_t = self.ramp_ticks as f64 * self.dt;
-        let tau = l(f64::from(b.age) * self.dt);
-        let u = l(f64::from(b.age) / f64::from(self.ramp_ticks));
+        // s.clock already counts this tick.
+        let age = (s.clock - 1)
+            .saturating_sub(b.start)
+            .min(u64::from(self.ramp_ticks)) as u32;
+        let tau = l(f64::from(age) * self.dt);
+        let u = l(f64::from(age) / f64::from(self.ramp_ticks));
         let (u2, u3) = (u * u, u * u * u);
         let w = T::one() - (l(10.0) * u3 - l(15.0) * u3 * u + l(6.0) * u3 * u2);
         let wd = -(l(30.0) * u2 - l(60.0) * u3 + l(30.0) * u2 * u2) / l(big_t);
@@ -137,8 +143,7 @@ impl Resume {
         let delta = p * w;
         let delta_d = p * wd + pd * w;
         let delta_dd = p * wdd + pd * (wd * l(2.0)) + b.e2 * w;
-        b.age += 1;
-        if b.age >= self.ramp_ticks {
+        if age + 1 >= self.ramp_ticks {
             s.blend = None;
         }
         (shift(&r, &delta, &delta_d, &delta_dd), Flags::empty())
@@ -167,4 +172,53 @@ fn shift<T: Real, const D: usize>(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_blend_follows_the_clock_not_the_steps() {
+        // A controller that misses a state during the re-arm blend (the clock is set from the
+        // plant's) samples the same reference at the next tick as one that stepped on it.
+        let resume = Resume::try_new(1e-3, 0.05).unwrap();
+        let traj = Trajectory::<f64, 2>::Line {
+            from: SVector::<f64, 2>::new(0.0, 5.0),
+            to: SVector::<f64, 2>::new(1.0, 5.0),
+            duration: 2.0,
+        };
+        let x = SVector::<f64, 2>::new(0.1, 4.9);
+        let z = SVector::zeros();
+        let run = |skip: Option<u64>| {
+            let mut s = ResumeState::<f64, 2>::default();
+            let mut out = [Reference {
+                x: z,
+                xd: z,
+                xdd: z,
+            }; 80];
+            for (k, o) in out.iter_mut().enumerate() {
+                let k = k as u64;
+                // Paused for 10 ticks (the clock stands at 10), then re-armed.
+                let stop = k < 10;
+                s.clock = 10 + k.saturating_sub(10);
+                if Some(k) == skip {
+                    continue;
+                }
+                *o = resume.reference(&mut s, &traj, &x, &z, &z, stop).0;
+            }
+            out
+        };
+        let all = run(None);
+        let skipped = run(Some(20));
+        // At the re-arm the shifted reference is the measured pose; mid-blend it moves off it.
+        assert!((all[10].x - x).norm() < 1e-12);
+        assert!((all[30].x - x).norm() > 1e-4);
+        for k in 21..80 {
+            assert_eq!(all[k], skipped[k], "tick {k}");
+        }
+        // After the ramp (50 ticks) the reference is the trajectory's own.
+        let plain = traj.sample(traj.time_at(70, 1e-3));
+        assert_eq!(all[70], plain);
+    }
 }

@@ -1,6 +1,6 @@
 //! The closed-loop runner: plant and controller stepped in one process.
 use crate::{Divergence, Plant};
-use armloop_shared::{Measurement, Real, SVector, SerialArm};
+use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
 
 /// What the controller side returns for one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -11,6 +11,9 @@ pub struct TickOutput<T: Real, const N: usize, const D: usize> {
     pub flags: u16,
     /// The reference position Xd at this sample, for the log, m.
     pub reference: SVector<T, D>,
+    /// What a replay needs: what the controller was given beside the measurement, and what it
+    /// answered.
+    pub replay: ReplayInput<T, N>,
 }
 
 /// One logged sample: the measurement and the answer to it.

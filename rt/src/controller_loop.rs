@@ -116,8 +116,17 @@ pub struct ControllerLoopState {
     pub pool_allocations: u64,
     /// The sequence of the last state taken.
     pub last_seq: Option<u64>,
+    /// The states between two steps that were not stepped on (skipped for a newer one, or
+    /// never received), as inclusive ranges of sequence numbers: what a replay must leave out
+    /// to step the controller as the run did. The first [`UNSTEPPED_RANGES`].
+    pub unstepped: heapless::Vec<[u64; 2], UNSTEPPED_RANGES>,
+    /// Ranges that did not fit in `unstepped`.
+    pub unstepped_overflow: u64,
     guard: Guard,
 }
+
+/// The most ranges of unstepped states a controller loop keeps.
+pub const UNSTEPPED_RANGES: usize = 1000;
 
 /// How a controller loop ended.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -140,6 +149,8 @@ impl ControllerLoopConfig {
         ControllerLoopState {
             steps: 0,
             skipped: 0,
+            unstepped: heapless::Vec::new(),
+            unstepped_overflow: 0,
             refused: Refused::default(),
             compute: Latency::default(),
             pickup: Latency::default(),
@@ -228,6 +239,11 @@ impl ControllerLoopConfig {
                 break ControllerEnd::PlantEnded;
             }
             s.pickup.record(seen.saturating_sub(state.publish_ns));
+            if let Some(last) = s.last_seq {
+                if state.seq > last + 1 && s.unstepped.push([last + 1, state.seq - 1]).is_err() {
+                    s.unstepped_overflow += 1;
+                }
+            }
             s.last_seq = Some(state.seq);
             last_publish = state.publish_ns;
             let t0 = clock.now();

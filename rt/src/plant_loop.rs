@@ -25,7 +25,7 @@ use crate::wait::{Guard, GuardConfig};
 use armloop_controller::safety::{Mode, Safety, SafetyState};
 use armloop_controller::{Resume, ResumeState, Trajectory};
 use armloop_shared::msg::{PlantState, TorqueCommand};
-use armloop_shared::{Measurement, SVector};
+use armloop_shared::{Measurement, ReplayInput, SVector};
 use serde::Serialize;
 
 /// What the loop needs from the arm: a real robot's driver or the simulator.
@@ -117,6 +117,9 @@ pub struct TickLog<const N: usize, const D: usize> {
     pub flags: u16,
     /// The reference position at this tick.
     pub reference: SVector<f64, D>,
+    /// The reference clock and safe stop sent with the state, and the command that answered
+    /// it in time: what a replay feeds the controller again.
+    pub replay: ReplayInput<f64, N>,
     /// Timing.
     pub timing: TickTiming,
 }
@@ -344,6 +347,11 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
                 tau: out.tau,
                 flags,
                 reference: reference.x,
+                replay: ReplayInput {
+                    ref_tick: state.ref_tick,
+                    safe_stop,
+                    command: answer.and_then(|(c, _)| Some((c.torque::<N>()?, c.flags))),
+                },
                 timing: TickTiming {
                     tick: k,
                     wake_late_ns: waited.wake_late_ns,

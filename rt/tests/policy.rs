@@ -305,6 +305,9 @@ fn the_controller_loop_takes_the_newest_in_order_and_ends_with_the_plant() {
             .iter()
             .all(|c| c.token == TOKEN && c.arm_id == ARM));
         assert_eq!((s.refused.foreign, s.refused.stale, s.skipped), (1, 1, 1));
+        // What a replay must leave out: state 2, between the steps on 1 and 3.
+        assert_eq!(s.unstepped.as_slice(), &[[2, 2]]);
+        assert_eq!(s.unstepped_overflow, 0);
         // The hybrid wait slept before each expected state after the first (3 of them, each
         // ending a guard before the state's time); polling never sleeps.
         let slept = s.wake.percentiles().count;

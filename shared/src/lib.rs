@@ -34,7 +34,7 @@ mod two_link;
 pub use arm::{ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics};
 pub use chain::{Chain, ChainError, FrameSpec, JointKind, JointSpec, Limits};
 pub use integrator::{rk4_step, JointState};
-pub use measurement::Measurement;
+pub use measurement::{Measurement, ReplayInput};
 pub use real::Real;
 pub use task::task_error;
 pub use trig::sincos_f32;

@@ -76,3 +76,25 @@ impl<T: Real, const N: usize, const D: usize> Measurement<T, N, D> {
         }
     }
 }
+
+/// The controller's side of one sample, as a replay feeds it again: the reference clock it
+/// sampled its trajectory at, whether the plant reported its safe stop, and the command that
+/// reached the plant in time (None: none did, the plant held or stopped).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReplayInput<T: Real, const N: usize> {
+    /// The reference clock, in ticks of reference time.
+    pub ref_tick: u64,
+    /// The plant reported its safe stop with this sample's state.
+    pub safe_stop: bool,
+    /// The command in time: its torque and the controller's flags.
+    pub command: Option<(SVector<T, N>, u16)>,
+}
+
+impl<T: Real, const N: usize> ReplayInput<T, N> {
+    /// No clock, no safe stop, no command.
+    pub const NONE: Self = Self {
+        ref_tick: 0,
+        safe_stop: false,
+        command: None,
+    };
+}

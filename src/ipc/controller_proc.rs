@@ -52,6 +52,11 @@ pub struct ControllerReport {
     pub steps: u64,
     /// States skipped because a newer one was already waiting.
     pub skipped_states: u64,
+    /// States between two steps that were not stepped on (skipped for a newer one, or never
+    /// received), as inclusive ranges of ticks (the first 1 000): a replay leaves them out.
+    pub unstepped: Vec<[u64; 2]>,
+    /// Ranges beyond those.
+    pub unstepped_overflow: u64,
     /// States dropped: foreign, stale or jumped.
     pub refused: Refused,
     /// The controller step, ns.
@@ -191,6 +196,8 @@ pub fn run_on<T: Real, A: ArmModel<N, D>, L: ControllerLink, const N: usize, con
         settings: applied,
         steps: s.steps,
         skipped_states: s.skipped,
+        unstepped: s.unstepped.to_vec(),
+        unstepped_overflow: s.unstepped_overflow,
         refused: s.refused,
         compute: s.compute.percentiles(),
         pickup: s.pickup.percentiles(),

@@ -150,16 +150,7 @@ pub fn write_log<const N: usize, const D: usize, W: std::io::Write>(
             continue;
         };
         let keep = sink.rows() % every == 0;
-        let record = TickRecord {
-            k: item.k,
-            meas: item.meas,
-            out: TickOutput {
-                tau: item.tau,
-                flags: item.flags,
-                reference: item.reference,
-            },
-        };
-        let r = sink.push(&Row::of(&record)).and_then(|()| {
+        let r = sink.push(&row_of(&item)).and_then(|()| {
             if keep {
                 ticks_csv
                     .serialize(item.timing)
@@ -181,6 +172,20 @@ pub fn write_log<const N: usize, const D: usize, W: std::io::Write>(
         Some(e) => Err(format!("writing the log: {e}")),
         None => Ok(()),
     }
+}
+
+/// The log row of one tick of the loop engine.
+pub fn row_of<const N: usize, const D: usize>(item: &TickLog<N, D>) -> Row {
+    Row::of(&TickRecord {
+        k: item.k,
+        meas: item.meas,
+        out: TickOutput {
+            tau: item.tau,
+            flags: item.flags,
+            reference: item.reference,
+            replay: item.replay,
+        },
+    })
 }
 
 /// Records the ring holds: 4 s at 1 kHz (the ring lives on the main thread's stack).
@@ -273,6 +278,7 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
     let (n, d) = sc.dims();
     let mut sink = LogSink::create(out, &sc.name, n, d, sc.log_every)
         .map_err(|e| format!("{}: {e}", out.display()))?;
+    sc.write_recorded(out)?;
     let mut ticks_csv = csv::Writer::from_path(out.join("ticks.csv")).map_err(|e| e.to_string())?;
     let every = sc.log_every.max(1);
     let mut arm = SimArm {

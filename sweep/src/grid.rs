@@ -65,7 +65,12 @@ impl Axis {
     /// whose numbers do not parse, are not finite, whose step is not positive, whose stop is
     /// below its start, or that has more than [`MAX_POINTS`] values.
     pub fn parse(spec: &str) -> Result<Self, GridError> {
-        let bad = |why: String| GridError(format!("--grid `{spec}`: {why}"));
+        Self::parse_as("--grid", spec)
+    }
+
+    /// [`Axis::parse`], with errors that name the command-line flag `flag` it came from.
+    pub fn parse_as(flag: &str, spec: &str) -> Result<Self, GridError> {
+        let bad = |why: String| GridError(format!("{flag} `{spec}`: {why}"));
         let (path, values) = spec
             .split_once('=')
             .ok_or_else(|| bad("expected path=start:stop:step or path=a,b,c".into()))?;

@@ -1,0 +1,279 @@
+//! `armloop replay`: a recorded `sim` fed through its controller again is bit-identical, a
+//! changed gain gives the diff it should, an outage's ticks are named, and bad input gets one
+//! line and exit code 2. (The `run` directories are replayed in tests/ipc.rs, beside the runs
+//! that make them.)
+use armloop::report::LogReader;
+use armloop::Scenario;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn armloop(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_armloop"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// A shipped scenario shortened to `duration` s with `extra` appended, written into `dir`
+/// (its URDF path made absolute).
+fn shipped(dir: &Path, name: &str, duration: f64, extra: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios").join(name)).unwrap();
+    let text = text
+        .replace(
+            "path = \"../robots/",
+            &format!("path = \"{}/robots/", root.display()),
+        )
+        .replacen("duration = ", &format!("duration = {duration}\n# was "), 1);
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
+    p
+}
+
+/// `armloop sim` of `sc` into `dir/sim`.
+fn sim(dir: &Path, sc: &Path) -> PathBuf {
+    let out = dir.join("sim");
+    let (code, _, err) = armloop(&["sim", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    out
+}
+
+/// `armloop replay src [extra…]` into `dir/<name>`; its replay.json.
+fn replay(src: &Path, dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
+    let out = dir.join(name);
+    let mut args = vec![
+        "replay",
+        src.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (code, stdout, err) = armloop(&args);
+    assert_eq!(code, 0, "{err}");
+    println!("{stdout}");
+    json(&out.join("replay.json"))
+}
+
+fn rows(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    r.records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect()
+}
+
+#[test]
+fn a_sim_replays_to_the_bit_for_the_two_link_arm_and_the_panda_in_f32() {
+    let dir = tempfile::tempdir().unwrap();
+    let noise = "[noise]\nseed = 5\nx = 1e-5\nqdd = 1e-3\n";
+    for (name, precision, extra) in [
+        ("default.toml", "f64", ""),
+        // f32 on a 7-joint chain with sensor noise: the hardest case for a text log.
+        ("panda-circle.toml", "f32", noise),
+    ] {
+        let d = dir.path().join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let sc = shipped(&d, name, 1.0, extra);
+        let text = std::fs::read_to_string(&sc).unwrap().replace(
+            "[controller]\n",
+            &format!("[controller]\nprecision = \"{precision}\"\n"),
+        );
+        std::fs::write(&sc, text).unwrap();
+        let src = sim(&d, &sc);
+        assert_eq!(json(&src.join("summary.json"))["ok"], true, "{name}");
+        let r = replay(&src, &d, "same", &[]);
+        assert_eq!(r["identical"], true, "{name}: {r}");
+        assert_eq!(r["precision"], precision);
+        assert_eq!(r["compared"], 1000, "{name}");
+        assert_eq!(r["no_command_ticks"], 0);
+        assert_eq!(r["gaps"], 0);
+        assert!(r["first_difference"].is_null());
+        assert!(r["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|j| j["max_abs"] == 0.0));
+        // The other precision is another controller: it differs, by rounding only.
+        let other = if precision == "f32" { "f64" } else { "f32" };
+        let set = format!("controller.precision={other}");
+        let r = replay(&src, &d, "other", &["--set", &set]);
+        assert_eq!(r["identical"], false, "{name}: {r}");
+        for j in r["joints"].as_array().unwrap() {
+            assert!(j["max_abs"].as_f64().unwrap() < 1e-2, "{name}: {j}");
+        }
+    }
+}
+
+#[test]
+fn the_log_reads_back_every_bit_that_ran() {
+    // The shortest round-trip decimals parse back to the rows the simulation made, all of
+    // them, with the replay's columns (clock, safe stop, command).
+    let sc = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml"))
+        .unwrap();
+    let mut sc = sc;
+    sc.duration = 0.5;
+    let log = armloop::sim::simulate(&sc).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    armloop::report::write_csv(&path, &log).unwrap();
+    let mut r = LogReader::open(&path).unwrap();
+    assert_eq!((r.n, r.d), (2, 2));
+    let mut back = Vec::new();
+    while let Some(row) = r.next_row() {
+        back.push(row.unwrap());
+    }
+    assert_eq!(back.len(), log.rows.len());
+    for (a, b) in back.iter().zip(&log.rows) {
+        // Row's PartialEq compares f64 values; compare bits for the floats that matter.
+        assert_eq!(a, b);
+        for (x, y) in a.tau.iter().zip(&b.tau) {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        assert!(a.command.is_some());
+    }
+    assert_eq!(back[10].ref_tick, 10);
+}
+
+#[test]
+fn a_changed_gain_gives_the_diff_from_the_first_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(dir.path(), "default.toml", 1.0, "");
+    let src = sim(dir.path(), &sc);
+    let r = replay(&src, dir.path(), "kp", &["--set", "controller.kp=120"]);
+    assert_eq!(r["identical"], false);
+    assert_eq!(r["compared"], 1000);
+    let first = &r["first_difference"];
+    assert_eq!(first["tick"], 0, "{r}");
+    assert_eq!(first["joint"], 1);
+    // The report's figures are those of replay.csv's columns.
+    let csv = rows(&dir.path().join("kp/replay.csv"));
+    assert_eq!(csv.len(), 1000);
+    let n = 2;
+    for j in 0..n {
+        let d: Vec<f64> = csv
+            .iter()
+            .map(|r| r[3 + 2 * n + j].parse().unwrap())
+            .collect();
+        let max = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+        let jr = &r["joints"][j];
+        assert_eq!(jr["max_abs"].as_f64().unwrap(), max);
+        assert!((jr["rms"].as_f64().unwrap() - rms).abs() <= 1e-12 * rms.max(1.0));
+        assert!(max > 0.1, "kp 100 → 120 moves the torque: {max}");
+        // Replayed − recorded is what the columns say.
+        for row in &csv {
+            let (rec, rep, dt): (f64, f64, f64) = (
+                row[3 + j].parse().unwrap(),
+                row[3 + n + j].parse().unwrap(),
+                row[3 + 2 * n + j].parse().unwrap(),
+            );
+            assert_eq!(rep - rec, dt);
+        }
+    }
+    // At tick 0 the replayed torque is what a run with kp = 120 commands (same state).
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("kp = ", "kp = 120.0\n# was ");
+    std::fs::write(dir.path().join("kp120.toml"), &text).unwrap();
+    let other =
+        armloop::sim::simulate(&Scenario::load(&dir.path().join("kp120.toml")).unwrap()).unwrap();
+    let tau0: Vec<f64> = (0..n).map(|j| csv[0][3 + n + j].parse().unwrap()).collect();
+    assert_eq!(tau0, other.rows[0].tau);
+    // An unchanged gain set explicitly is still the same controller.
+    let r = replay(&src, dir.path(), "kp100", &["--set", "controller.kp=100"]);
+    assert_eq!(r["identical"], true, "{r}");
+}
+
+#[test]
+fn an_outage_is_named_and_the_rest_replays_to_the_bit() {
+    // No state reaches the controller for 0.3 s (from 0.5 s): the safety layer holds, then stops the arm,
+    // then re-arms after the outage (a blend of the reference).
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(
+        dir.path(),
+        "default.toml",
+        2.0,
+        "[faults]\noutage = [0.5, 0.3]\n",
+    );
+    let src = sim(dir.path(), &sc);
+    let r = replay(&src, dir.path(), "outage", &[]);
+    assert_eq!(r["identical"], true, "{r}");
+    let ranges = r["no_command_ranges"].as_array().unwrap();
+    assert_eq!(ranges.len(), 1, "{r}");
+    let (a, b) = (
+        ranges[0][0].as_u64().unwrap(),
+        ranges[0][1].as_u64().unwrap(),
+    );
+    assert!(
+        (499..=501).contains(&a) && (799..=801).contains(&b),
+        "{a}–{b}"
+    );
+    assert_eq!(r["no_command_ticks"].as_u64().unwrap(), b - a + 1);
+    let log = rows(&src.join("log.csv"));
+    assert!(
+        log.iter().any(|r| r[r.len() - 6] == "1"),
+        "no safe stop reported to the controller"
+    );
+    // The replay's own view of it: those rows have no recorded torque.
+    let csv = rows(&dir.path().join("outage/replay.csv"));
+    assert_eq!(csv[a as usize][2], "0");
+    assert_eq!(csv[a as usize][3], "");
+    assert_eq!(csv[a as usize - 1][2], "1");
+}
+
+#[test]
+fn bad_input_gets_one_line_and_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(dir.path(), "default.toml", 0.2, "");
+    let src = sim(dir.path(), &sc);
+    let panda = shipped(dir.path(), "panda-circle.toml", 0.2, "");
+    let log = std::fs::read_to_string(src.join("log.csv")).unwrap();
+    let corrupt = dir.path().join("corrupt");
+    std::fs::create_dir_all(&corrupt).unwrap();
+    std::fs::copy(src.join("scenario.toml"), corrupt.join("scenario.toml")).unwrap();
+    let mut lines: Vec<String> = log.lines().map(String::from).collect();
+    lines[5] = lines[5].replacen(',', ",x", 2);
+    std::fs::write(corrupt.join("log.csv"), lines.join("\n")).unwrap();
+    let old = dir.path().join("old");
+    std::fs::create_dir_all(&old).unwrap();
+    std::fs::copy(src.join("scenario.toml"), old.join("scenario.toml")).unwrap();
+    let cut: Vec<String> = log
+        .lines()
+        .map(|l| l.split(',').take(21).collect::<Vec<_>>().join(","))
+        .collect();
+    std::fs::write(old.join("log.csv"), cut.join("\n")).unwrap();
+    let (s, p) = (src.to_str().unwrap(), panda.to_str().unwrap());
+    let (c, o) = (corrupt.to_str().unwrap(), old.to_str().unwrap());
+    let missing = dir.path().join("nothing");
+    for (args, needle) in [
+        (vec!["replay", c], "line 6: column `q1`"),
+        (vec!["replay", o], "no column `tick`"),
+        (vec!["replay", s, "--scenario", p], "7 and 6"),
+        (
+            vec!["replay", s, "--set", "controller.kq=1"],
+            "controller.kq",
+        ),
+        (
+            vec!["replay", s, "--set", "controller.kp=1:3:1"],
+            "one value",
+        ),
+        (vec!["replay", s, "--law", "best"], "controller.law"),
+        (vec!["replay", missing.to_str().unwrap()], "scenario.toml"),
+    ] {
+        let out = dir.path().join("out");
+        let mut args = args.clone();
+        args.extend(["--out", out.to_str().unwrap()]);
+        let (code, _, err) = armloop(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
+    }
+}
