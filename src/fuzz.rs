@@ -324,6 +324,28 @@ pub fn message(data: &[u8]) -> bool {
     true
 }
 
+/// The log target: any bytes read as a `log.csv` (the replay's input). Every row either
+/// parses or gets a one-line error; nothing panics. Returns (rows read, rows refused).
+pub fn log_text(data: &[u8]) -> (u64, u64) {
+    let Ok(mut r) = crate::report::LogReader::<&[u8]>::from_reader("log.csv", data) else {
+        return (0, 0);
+    };
+    let (mut ok, mut bad) = (0, 0);
+    while let Some(row) = r.next_row() {
+        match row {
+            Ok(row) => {
+                assert_eq!((row.q.len(), row.x.len()), (r.n, r.d));
+                ok += 1;
+            }
+            Err(e) => {
+                assert!(!e.contains('\n'), "a multi-line error: {e}");
+                bad += 1;
+            }
+        }
+    }
+    (ok, bad)
+}
+
 /// A seeded source of fuzz inputs (splitmix64), for bounded runs without libFuzzer.
 pub struct Inputs {
     state: u64,
@@ -364,25 +386,65 @@ pub fn drive(target: impl Fn(&[u8]), count: u64, seed: u64, len: usize) -> u64 {
     count
 }
 
+/// Values a careless user or a broken file puts where a number should be.
+const SPECIAL: [&str; 14] = [
+    "nan",
+    "inf",
+    "-inf",
+    "0",
+    "-0.0",
+    "1e309",
+    "-1e308",
+    "5e-324",
+    "1e12",
+    "-1",
+    "\"x\"",
+    "[]",
+    "[1.0]",
+    "18446744073709551616",
+];
+
+/// A mutation of a valid `log.csv`: a field replaced by a special value or emptied, a field
+/// dropped or added, a line dropped, repeated or cut, a byte flipped.
+pub fn mutate_log(base: &str, inputs: &mut Inputs) -> String {
+    let mut lines: Vec<String> = base.lines().map(String::from).collect();
+    for _ in 0..1 + inputs.next_u64() % 3 {
+        let i = (inputs.next_u64() % lines.len() as u64) as usize;
+        let mut fields: Vec<String> = lines[i].split(',').map(String::from).collect();
+        let j = (inputs.next_u64() % fields.len() as u64) as usize;
+        match inputs.next_u64() % 7 {
+            0 | 1 => {
+                fields[j] = SPECIAL[(inputs.next_u64() % SPECIAL.len() as u64) as usize].into()
+            }
+            2 => fields[j].clear(),
+            3 => {
+                fields.remove(j);
+            }
+            4 => fields.insert(j, "1".into()),
+            5 => {
+                let l = lines[i].clone();
+                lines.insert(i, l);
+            }
+            _ => {
+                let mut bytes = lines[i].clone().into_bytes();
+                if !bytes.is_empty() {
+                    let k = (inputs.next_u64() % bytes.len() as u64) as usize;
+                    bytes[k] = (inputs.next_u64() % 128) as u8;
+                }
+                lines[i] = String::from_utf8_lossy(&bytes).into_owned();
+                continue;
+            }
+        }
+        if lines.get(i).is_some() && !fields.is_empty() {
+            lines[i] = fields.join(",");
+        }
+    }
+    lines.join("\n")
+}
+
 /// A mutation of a valid scenario text: numbers replaced by special values, lines dropped or
 /// repeated, bytes flipped — the inputs a careless user writes.
 pub fn mutate_scenario(base: &str, inputs: &mut Inputs) -> String {
-    const SPECIAL: [&str; 14] = [
-        "nan",
-        "inf",
-        "-inf",
-        "0",
-        "-0.0",
-        "1e309",
-        "-1e308",
-        "5e-324",
-        "1e12",
-        "-1",
-        "\"x\"",
-        "[]",
-        "[1.0]",
-        "18446744073709551616",
-    ];
     let mut lines: Vec<String> = base.lines().map(String::from).collect();
     for _ in 0..1 + inputs.next_u64() % 3 {
         let i = (inputs.next_u64() % lines.len() as u64) as usize;

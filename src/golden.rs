@@ -3,8 +3,8 @@
 //! as its bit pattern, so that the target replays the same ticks. One writer for every arm:
 //! the paper's 2-link arm under each law, the Panda's pose task and the UR5's position task.
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::scenario::{LawKind, Precision, Scenario};
 use crate::replay::{replay_each, Feed};
+use crate::scenario::{LawKind, Precision, Scenario};
 use crate::sim::{plant, scenario_controller};
 use armloop_controller::{JacobianModel, Law};
 use std::fmt::Write;
@@ -99,7 +99,10 @@ impl Visit for Write1<'_> {
         short.duration = TICKS as f64 * sc.dt();
         let log = crate::sim::simulate(&short).map_err(|e| e.to_string())?;
         if log.rows.len() != TICKS {
-            return Err(format!("{name}: the sim ran {} ticks, not {TICKS}", log.rows.len()));
+            return Err(format!(
+                "{name}: the sim ran {} ticks, not {TICKS}",
+                log.rows.len()
+            ));
         }
         let _ = writeln!(s, "const {name}: [{tick_ty}; {TICKS}] = [");
         let f = |v: &[f64]| v.iter().map(|x| *x as f32).collect::<Vec<f32>>();
@@ -111,7 +114,10 @@ impl Visit for Write1<'_> {
         replay_each(&short, feed, &mut |t| {
             let (row, rep) = (t.row, t.replayed.as_ref().ok_or("a tick not stepped")?);
             if row.command.as_ref() != Some(&(rep.tau.clone(), rep.flags)) {
-                return Err(format!("{name}: the replay of tick {} differs from the sim", row.k));
+                return Err(format!(
+                    "{name}: the replay of tick {} differs from the sim",
+                    row.k
+                ));
             }
             let mut mv = vec![row.t as f32];
             for v in [&row.q, &row.qd, &row.qdd, &row.x, &row.xd, &row.xdd] {

@@ -659,8 +659,8 @@ pub fn log_header(n: usize, d: usize) -> Vec<String> {
 
 /// A `log.csv` read back row by row (constant memory), exactly as it was written: every
 /// float parses to the bits that ran.
-pub struct LogReader {
-    rows: csv::StringRecordsIntoIter<std::fs::File>,
+pub struct LogReader<R: std::io::Read = std::fs::File> {
+    rows: csv::StringRecordsIntoIter<R>,
     path: String,
     /// Joints.
     pub n: usize,
@@ -675,9 +675,17 @@ impl LogReader {
     pub fn open(path: &Path) -> Result<Self, String> {
         let name = path.display().to_string();
         let file = std::fs::File::open(path).map_err(|e| format!("{name}: {e}"))?;
+        LogReader::from_reader(&name, file)
+    }
+}
+
+impl<R: std::io::Read> LogReader<R> {
+    /// [`LogReader::open`] on any reader; `name` is what the errors call it.
+    pub fn from_reader(name: &str, input: R) -> Result<Self, String> {
+        let name = name.to_string();
         let mut r = csv::ReaderBuilder::new()
             .has_headers(true)
-            .from_reader(file);
+            .from_reader(input);
         let head: Vec<String> = r
             .headers()
             .map_err(|e| format!("{name}: {e}"))?

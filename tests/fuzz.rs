@@ -114,6 +114,42 @@ fn scenario_files() {
 }
 
 #[test]
+fn log_files() {
+    // The replay's input: mutations of a real log, and raw bytes.
+    let n = inputs(1_000_000) / 100;
+    let mut sc = armloop::Scenario::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml"),
+    )
+    .unwrap();
+    sc.duration = 0.02;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    armloop::report::write_csv(&path, &armloop::sim::simulate(&sc).unwrap()).unwrap();
+    let base = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(fuzz::log_text(base.as_bytes()), (20, 0));
+    let mut rng = Inputs::new(7);
+    let (mut read, mut refused) = (0, 0);
+    for _ in 0..n {
+        let (a, b) = fuzz::log_text(fuzz::mutate_log(&base, &mut rng).as_bytes());
+        read += a;
+        refused += b;
+    }
+    fuzz::drive(
+        |d| {
+            fuzz::log_text(d);
+        },
+        n / 4,
+        8,
+        300,
+    );
+    println!(
+        "{n} mutated log files: {read} rows read, {refused} refused; {} raw inputs",
+        n / 4
+    );
+    assert!(read > 0 && refused > 0);
+}
+
+#[test]
 fn wire_messages() {
     let n = inputs(1_000_000) / 10;
     let mut shaped = 0;
