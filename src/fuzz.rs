@@ -325,25 +325,51 @@ pub fn message(data: &[u8]) -> bool {
 }
 
 /// The log target: any bytes read as a `log.csv` (the replay's input). Every row either
-/// parses or gets a one-line error; nothing panics. Returns (rows read, rows refused).
+/// parses or gets a one-line error, and the rows of a 2-link log are replayed through the
+/// default scenario's controller with the diff; nothing panics, whatever the values (NaN,
+/// huge ticks, safe stops at random). Returns (rows read, rows refused).
 pub fn log_text(data: &[u8]) -> (u64, u64) {
+    static DEFAULT: OnceLock<crate::Scenario> = OnceLock::new();
+    let sc = DEFAULT.get_or_init(|| {
+        crate::Scenario::parse(include_str!("../scenarios/default.toml")).expect("default")
+    });
     let Ok(mut r) = crate::report::LogReader::<&[u8]>::from_reader("log.csv", data) else {
         return (0, 0);
     };
-    let (mut ok, mut bad) = (0, 0);
-    while let Some(row) = r.next_row() {
-        match row {
+    let (n, d) = (r.n, r.d);
+    let (ok, bad) = (std::cell::Cell::new(0u64), std::cell::Cell::new(0u64));
+    let mut rows = std::iter::from_fn(|| loop {
+        match r.next_row()? {
             Ok(row) => {
-                assert_eq!((row.q.len(), row.x.len()), (r.n, r.d));
-                ok += 1;
+                assert_eq!((row.q.len(), row.x.len()), (n, d));
+                ok.set(ok.get() + 1);
+                return Some(Ok(row));
             }
             Err(e) => {
                 assert!(!e.contains('\n'), "a multi-line error: {e}");
-                bad += 1;
+                bad.set(bad.get() + 1);
             }
         }
+    });
+    if (n, d) == (2, 2) {
+        let mut diff = crate::replay::Diff::default();
+        let feed = crate::replay::Feed {
+            rows: &mut rows,
+            unstepped: &|k| k % 7 == 3,
+        };
+        let replayed = crate::replay::replay_each(sc, feed, &mut |t| {
+            if let Some(r) = &t.replayed {
+                assert!(r.tau.iter().all(|x| x.is_finite()), "a non-finite torque");
+            }
+            diff.push(t);
+            Ok(())
+        });
+        assert!(replayed.is_ok(), "{replayed:?}");
+        let _ = diff.report(std::path::Path::new("fuzz"), sc);
+    } else {
+        rows.for_each(drop);
     }
-    (ok, bad)
+    (ok.get(), bad.get())
 }
 
 /// A seeded source of fuzz inputs (splitmix64), for bounded runs without libFuzzer.
@@ -413,8 +439,18 @@ pub fn mutate_log(base: &str, inputs: &mut Inputs) -> String {
         let mut fields: Vec<String> = lines[i].split(',').map(String::from).collect();
         let j = (inputs.next_u64() % fields.len() as u64) as usize;
         match inputs.next_u64() % 7 {
-            0 | 1 => {
-                fields[j] = SPECIAL[(inputs.next_u64() % SPECIAL.len() as u64) as usize].into()
+            0 => fields[j] = SPECIAL[(inputs.next_u64() % SPECIAL.len() as u64) as usize].into(),
+            1 => {
+                // What only a CSV file can hold: a quoted newline or comma, the largest
+                // ticks, a long field.
+                const CSV: [&str; 5] = [
+                    "\"1\n2\"",
+                    "\"1,2\"",
+                    "18446744073709551615",
+                    "4611686018427387903",
+                    "1111111111111111111111111111111111111111111111111111111111111",
+                ];
+                fields[j] = CSV[(inputs.next_u64() % CSV.len() as u64) as usize].into();
             }
             2 => fields[j].clear(),
             3 => {

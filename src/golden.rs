@@ -43,6 +43,7 @@ struct Write1<'a> {
     out: &'a mut String,
     name: &'a str,
     chain: bool,
+    logs: &'a Path,
 }
 
 impl Visit for Write1<'_> {
@@ -104,9 +105,14 @@ impl Visit for Write1<'_> {
                 log.rows.len()
             ));
         }
+        // Through the log file: the vectors also check that the log reads back to the bit,
+        // one format from the run to the target.
+        let path = self.logs.join(format!("{}.log.csv", name.to_lowercase()));
+        crate::report::write_csv(&path, &log).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut reader = crate::report::LogReader::open(&path)?;
         let _ = writeln!(s, "const {name}: [{tick_ty}; {TICKS}] = [");
         let f = |v: &[f64]| v.iter().map(|x| *x as f32).collect::<Vec<f32>>();
-        let mut rows = log.rows.into_iter().map(Ok);
+        let mut rows = std::iter::from_fn(|| reader.next_row());
         let feed = Feed {
             rows: &mut rows,
             unstepped: &|_| false,
@@ -139,8 +145,9 @@ impl Visit for Write1<'_> {
     }
 }
 
-/// The generated source.
-pub fn generate() -> Result<String, String> {
+/// The generated source; the recordings the vectors replay are left in `logs`
+/// (`paper.log.csv`, …).
+pub fn generate(logs: &Path) -> Result<String, String> {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -159,6 +166,7 @@ pub fn generate() -> Result<String, String> {
             out: &mut s,
             name,
             chain: false,
+            logs,
         };
         arms::dispatch(&sc, w).map_err(|e| e.to_string())??;
     }
@@ -168,6 +176,7 @@ pub fn generate() -> Result<String, String> {
             out: &mut s,
             name,
             chain: true,
+            logs,
         };
         arms::dispatch(&sc, w).map_err(|e| e.to_string())??;
     }

@@ -480,7 +480,7 @@ fn main() -> ExitCode {
             .parent()
             .map_or(Ok(()), std::fs::create_dir_all)
             .map_err(|e| e.to_string())
-            .and_then(|()| armloop::golden::generate())
+            .and_then(|()| armloop::golden::generate(out.parent().unwrap_or(Path::new("."))))
             .and_then(|text| std::fs::write(&out, text).map_err(|e| e.to_string()))
         {
             Ok(()) => {
@@ -886,17 +886,17 @@ fn replay_scenario(a: &ReplayArgs) -> Result<Scenario, String> {
     if sets.is_empty() {
         return Ok(sc);
     }
-    let base = armloop::sweep::Base::new(&sc, &sc.dir)?;
-    let mut axes = Vec::new();
+    // One change at a time, each checked as a scenario file is, its errors naming its flag.
+    let mut sc = sc;
     for (flag, spec) in &sets {
         let axis = armloop_sweep::grid::Axis::parse_as(flag, spec).map_err(|e| e.to_string())?;
         if axis.values.len() != 1 {
             return Err(format!("{flag} `{spec}`: one value, not a range or a list"));
         }
-        axes.push(axis);
+        let base = armloop::sweep::Base::new(&sc, &sc.dir)?;
+        sc = base.at_as(flag, std::slice::from_ref(&axis), &axis.values)?;
     }
-    let values: Vec<_> = axes.iter().map(|a| a.values[0].clone()).collect();
-    base.at_as("--set", &axes, &values)
+    Ok(sc)
 }
 
 fn replay_command(a: ReplayArgs) -> ExitCode {

@@ -182,7 +182,7 @@ pub struct ReplayReport {
     pub ticks: u64,
     /// Ticks with a command in the original, compared.
     pub compared: u64,
-    /// Every compared torque and flag word equal to the bit.
+    /// At least one tick compared, and every compared torque and flag word equal to the bit.
     pub identical: bool,
     /// Compared ticks whose torque or flags differ.
     pub differing_ticks: u64,
@@ -203,8 +203,12 @@ pub struct ReplayReport {
     /// Ranges of unstepped states the run could not list (beyond its first 1 000): after the
     /// last listed, the replay may step on states the original did not.
     pub unstepped_overflow: u64,
-    /// Places where the logged ticks are not consecutive (a thinned log, `log_every` > 1).
+    /// Places where the logged ticks are not consecutive (a thinned log, `log_every` > 1, or
+    /// rows the run could not log).
     pub gaps: u64,
+    /// What the replay could not know (a `run` without `controller.json`: which states its
+    /// controller skipped).
+    pub warning: Option<String>,
 }
 
 /// The diff of a replay, accumulated tick by tick (constant memory but for the capped list of
@@ -298,7 +302,7 @@ impl Diff {
             precision: format!("{:?}", sc.controller.precision).to_lowercase(),
             ticks: self.ticks,
             compared: self.compared,
-            identical: self.differing == 0,
+            identical: self.compared > 0 && self.differing == 0,
             differing_ticks: self.differing,
             flag_only_ticks: self.flag_only,
             first_difference: self.first,
@@ -318,6 +322,7 @@ impl Diff {
             unstepped_overflow: 0,
             no_command_ranges: self.ranges.clone(),
             gaps: self.gaps,
+            warning: None,
         }
     }
 }
@@ -414,6 +419,15 @@ pub fn replay_dir(sc: &Scenario, source: &Path, out: &Path) -> Result<ReplayRepo
             sc.name
         ));
     }
+    let (unstepped, overflow) = unstepped_of(source)?;
+    let warning = (unstepped.is_empty()
+        && source.join("timing.json").exists()
+        && !source.join("controller.json").exists())
+    .then(|| {
+        "a run without controller.json (its controller was killed): the states it skipped \
+         are not known, and every row is stepped"
+            .to_string()
+    });
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let path = out.join("replay.csv");
     let mut w = csv::WriterBuilder::new()
@@ -422,7 +436,6 @@ pub fn replay_dir(sc: &Scenario, source: &Path, out: &Path) -> Result<ReplayRepo
         .map_err(|e| format!("{}: {e}", path.display()))?;
     let io = |e: csv::Error| format!("{}: {e}", path.display());
     w.write_record(replay_header(n)).map_err(io)?;
-    let (unstepped, overflow) = unstepped_of(source)?;
     let skip = |k: u64| {
         let i = unstepped.partition_point(|r| r[1] < k);
         unstepped.get(i).is_some_and(|r| r[0] <= k)
@@ -441,6 +454,7 @@ pub fn replay_dir(sc: &Scenario, source: &Path, out: &Path) -> Result<ReplayRepo
     w.flush().map_err(|e| format!("{}: {e}", path.display()))?;
     let mut report = diff.report(source, sc);
     report.unstepped_overflow = overflow;
+    report.warning = warning;
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     let jpath = out.join("replay.json");
     std::fs::write(&jpath, json).map_err(|e| format!("{}: {e}", jpath.display()))?;
@@ -460,6 +474,8 @@ pub fn describe(r: &ReplayReport) -> String {
     );
     if r.identical {
         s.push_str("bit-identical");
+    } else if r.compared == 0 {
+        s.push_str("nothing to compare (no tick had a command in the original)");
     } else {
         s.push_str(&format!("{} differ", r.differing_ticks));
         if let Some(f) = &r.first_difference {
@@ -521,10 +537,14 @@ pub fn describe(r: &ReplayReport) -> String {
     }
     if r.gaps > 0 {
         s.push_str(&format!(
-            "\n  the log is thinned ({} gaps between logged ticks): the re-arm blend ages per \
-             replayed row",
+            "\n  {} gaps between logged ticks (log_every > 1, or rows the run could not log): a \
+             safe stop or re-arm between two logged rows is not seen, and the replay may differ \
+             after it",
             r.gaps
         ));
+    }
+    if let Some(w) = &r.warning {
+        s.push_str(&format!("\n  warning: {w}"));
     }
     s
 }

@@ -57,8 +57,10 @@ pub struct Row {
     pub ref_tick: u64,
     /// The plant reported its safe stop to the controller with this tick's state.
     pub safe_stop_in: bool,
-    /// The controller's command that reached the plant in time (torque, flags); None: none
-    /// did.
+    /// The controller's answer to this tick's state, if it reached the plant in time (torque,
+    /// flags); None: none did. In a `run` it is the command as received; in a `sim` the
+    /// controller's answer before the scenario's injected command faults (`nan_commands`,
+    /// `huge_commands`: those are the link's, not the controller's).
     pub command: Option<(Vec<f64>, u16)>,
 }
 
@@ -667,6 +669,7 @@ pub struct LogReader<R: std::io::Read = std::fs::File> {
     /// Task dimensions.
     pub d: usize,
     line: u64,
+    head: Vec<String>,
 }
 
 impl LogReader {
@@ -709,7 +712,8 @@ impl<R: std::io::Read> LogReader<R> {
         let want = log_header(n, d);
         if let Some(missing) = want.iter().find(|w| !head.contains(w)) {
             return Err(format!(
-                "{name}: no column `{missing}`: the log was written by another armloop                  version; record it again"
+                "{name}: no column `{missing}`: the log was written by another armloop \
+                 version; record it again"
             ));
         }
         if head != want {
@@ -723,6 +727,7 @@ impl<R: std::io::Read> LogReader<R> {
             n,
             d,
             line: 1,
+            head,
         })
     }
 
@@ -738,7 +743,7 @@ impl<R: std::io::Read> LogReader<R> {
 
     fn parse(&self, r: &csv::StringRecord) -> Result<Row, String> {
         let (n, d) = (self.n, self.d);
-        let head = log_header(n, d);
+        let head = &self.head;
         if r.len() != head.len() {
             return Err(format!(
                 "{} line {}: {} fields, the header has {}",
@@ -757,21 +762,23 @@ impl<R: std::io::Read> LogReader<R> {
             })
         };
         let bad = |i: usize, what: &str| {
+            // The field as a quoted, escaped string of at most 40 characters: one line.
+            let field: String = r.get(i).unwrap_or("").chars().take(40).collect();
             format!(
-                "{} line {}: column `{}`: `{}` is not {what}",
-                self.path,
-                self.line,
-                head[i],
-                r.get(i).unwrap_or("")
+                "{} line {}: column `{}`: {field:?} is not {what}",
+                self.path, self.line, head[i]
             )
         };
         let float = |i: usize| -> Result<f64, String> {
             at(i)?.parse::<f64>().map_err(|_| bad(i, "a number"))
         };
+        // Ticks below 2⁶² (146 million years at 1 kHz): room to count on without overflow.
         let int = |i: usize| -> Result<u64, String> {
             at(i)?
                 .parse::<u64>()
-                .map_err(|_| bad(i, "an unsigned integer"))
+                .ok()
+                .filter(|k| *k < 1 << 62)
+                .ok_or_else(|| bad(i, "an unsigned integer below 2^62"))
         };
         let mut i = 0;
         let mut floats = |len: usize| -> Result<Vec<f64>, String> {

@@ -217,10 +217,24 @@ fn an_outage_is_named_and_the_rest_replays_to_the_bit() {
         "{a}–{b}"
     );
     assert_eq!(r["no_command_ticks"].as_u64().unwrap(), b - a + 1);
+    // The outage is long enough for the safe stop (20 misses), which the controller is told
+    // of, and the re-arm after it: the blend is replayed too.
+    let mut reader = csv::Reader::from_path(src.join("log.csv")).unwrap();
+    let col = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|h| h == "safe_stop_in")
+        .unwrap();
     let log = rows(&src.join("log.csv"));
+    let stopped: Vec<usize> = (0..log.len()).filter(|&i| log[i][col] == "1").collect();
     assert!(
-        log.iter().any(|r| r[r.len() - 6] == "1"),
+        !stopped.is_empty(),
         "no safe stop reported to the controller"
+    );
+    assert!(
+        *stopped.last().unwrap() + 1 < log.len(),
+        "never re-armed before the end"
     );
     // The replay's own view of it: those rows have no recorded torque.
     let csv = rows(&dir.path().join("outage/replay.csv"));
