@@ -126,3 +126,41 @@ fn the_pool_serves_small_allocations_and_takes_them_back() {
     assert_eq!(allocations() - heap1, 1, "only the Vec of boxes itself");
     assert_eq!(again.iter().map(|b| **b).sum::<u64>(), 1225);
 }
+
+#[test]
+fn the_estimator_and_adaptive_relaxation_do_not_allocate() {
+    // 10⁴ updates of the scalar estimator and λ from it, in f32 and f64, on the closed loop's
+    // own velocities (the 2-link arm's Ĵ q̇ and Ẋ).
+    use armloop_controller::estimate::{
+        AdaptiveRelaxation, ScalarRls, ScalarRlsConfig, ScalarRlsState,
+    };
+    use armloop_shared::Kinematics;
+    fn run<T: armloop_shared::Real>() -> (u64, u64) {
+        let sc = scenario("paper", "f64");
+        let arm = armloop_shared::TwoLink::<f64>::paper();
+        let mut plant = armloop::sim::plant(&sc, &armloop::arms::two_link_arms(&sc).unwrap());
+        let rls = ScalarRls::try_new(ScalarRlsConfig::<T>::new()).unwrap();
+        let relax = AdaptiveRelaxation::try_new(T::one(), T::lit(0.9), T::lit(0.9)).unwrap();
+        let mut s = ScalarRlsState::new(&rls);
+        let tau = armloop_shared::SVector::<f64, 2>::new(30.0, 10.0);
+        let mut lambda = T::zero();
+        let before = allocations();
+        for _ in 0..10_000 {
+            let m = plant.measure().unwrap();
+            let jq = (arm.jacobian(&m.q) * m.qd * 0.4).map(T::lit);
+            rls.update(&mut s, &m.xd.map(T::lit), &jq);
+            lambda = relax.lambda(rls.k_hat(&s), &rls.confidence(&s)).0;
+            plant.advance(&tau).unwrap();
+        }
+        let during = allocations() - before;
+        assert!(lambda > T::zero());
+        (during, s.updates)
+    }
+    let (a64, u64_) = run::<f64>();
+    let (a32, u32_) = run::<f32>();
+    assert_eq!((a64, a32), (0, 0));
+    assert!(
+        u64_ > 5_000 && u32_ > 5_000,
+        "too few updates: {u64_}, {u32_}"
+    );
+}

@@ -13,6 +13,8 @@
 //!   limits and flags; its configuration is validated in `try_new` and private after.
 //! - [`safety`]: the layer between any torque source and the actuators: limits, torque rate,
 //!   low-pass, divergence reflex, safe stop and re-arm.
+//! - [`estimate`]: online estimation of the Jacobian error (recursive least squares on the
+//!   scalar k) and the adaptive relaxation that follows it.
 //! - [`resume`]: the reference clock in integer ticks, paused by a safe stop and resumed
 //!   without a bump.
 //!
@@ -49,6 +51,7 @@
 
 pub mod computed_torque;
 pub mod controller;
+pub mod estimate;
 pub mod flags;
 pub mod gains;
 pub mod inverse;

@@ -1,0 +1,277 @@
+//! The scalar estimator of the Jacobian error and the adaptive relaxation: convergence on an
+//! exciting motion, no drift at rest, tracking a change of k, f32 against f64, and the loop
+//! gain inside (0, 2) under adversarial estimates.
+use armloop_controller::estimate::{
+    AdaptiveRelaxation, Confidence, Relaxation, ScalarRls, ScalarRlsConfig, ScalarRlsState,
+};
+use armloop_shared::{Kinematics, Real, SVector, TwoLink};
+
+/// A deterministic noise source (splitmix64 → uniform in [−1, 1)).
+struct Noise(u64);
+impl Noise {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// The 2-link arm swinging through q(t) = q₀ + 0.3 sin(2π f t) per joint at 1 kHz: each
+/// sample's (Ẋ measured with noise σ, Ĵ q̇) for the scalar error k(t).
+fn samples(
+    ticks: usize,
+    k: impl Fn(usize) -> f64,
+    sigma: f64,
+    moving: bool,
+) -> Vec<(SVector<f64, 2>, SVector<f64, 2>)> {
+    let arm = TwoLink::<f64>::paper();
+    let mut noise = Noise(7);
+    (0..ticks)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            let (w1, w2) = (
+                2.0 * std::f64::consts::PI * 0.5,
+                2.0 * std::f64::consts::PI * 0.7,
+            );
+            let a = if moving { 0.3 } else { 0.0 };
+            let q = SVector::<f64, 2>::new(0.3 + a * (w1 * t).sin(), 1.2 + a * (w2 * t).sin());
+            let qd = SVector::<f64, 2>::new(a * w1 * (w1 * t).cos(), a * w2 * (w2 * t).cos());
+            let j = arm.jacobian(&q);
+            let xd = j * qd + SVector::<f64, 2>::new(noise.next(), noise.next()) * sigma;
+            (xd, j * qd * (1.0 - k(i)))
+        })
+        .collect()
+}
+
+fn run<T: Real>(
+    rls: &ScalarRls<T>,
+    data: &[(SVector<f64, 2>, SVector<f64, 2>)],
+    mut each: impl FnMut(usize, &ScalarRlsState<T>),
+) -> ScalarRlsState<T> {
+    let mut s = ScalarRlsState::new(rls);
+    for (i, (xd, jq)) in data.iter().enumerate() {
+        rls.update(&mut s, &xd.map(T::lit), &jq.map(T::lit));
+        each(i, &s);
+    }
+    s
+}
+
+#[test]
+fn the_estimate_converges_to_the_true_k_on_an_exciting_motion() {
+    // From k₀ = 0 to the true k, with sensor noise of 1 mm/s: within 1e-3 in 0.5 s, and the
+    // two-standard-error interval holds the truth.
+    let rls = ScalarRls::try_new(ScalarRlsConfig::<f64>::new()).unwrap();
+    for k in [0.0, 0.3, 0.6, 0.9] {
+        let data = samples(3000, |_| k, 1e-3, true);
+        let mut at = None;
+        let s = run(&rls, &data, |i, s| {
+            if at.is_none() && (rls.k_hat(s) - k).abs() < 1e-3 && rls.confidence(s).converged {
+                at = Some(i);
+            }
+        });
+        let c = rls.confidence(&s);
+        let at = at.unwrap_or_else(|| panic!("k = {k}: never within 1e-3 ({})", rls.k_hat(&s)));
+        assert!(at < 500, "k = {k}: converged only at tick {at}");
+        assert!(
+            (rls.k_hat(&s) - k).abs() < 1e-3,
+            "k = {k}: {}",
+            rls.k_hat(&s)
+        );
+        assert!(
+            c.converged && c.k_interval[0] <= k && k <= c.k_interval[1],
+            "k = {k}: {c:?}"
+        );
+        // Only where both joints turn at once (and Ĵ q̇ is smallest, at k = 0.9) is a
+        // sample not informative.
+        assert!(s.refused < 300, "k = {k}: {} of 3000 refused", s.refused);
+    }
+}
+
+#[test]
+fn the_estimate_does_not_move_on_an_arm_at_rest() {
+    let rls = ScalarRls::try_new(ScalarRlsConfig {
+        k0: 0.2,
+        ..ScalarRlsConfig::<f64>::new()
+    })
+    .unwrap();
+    // At rest with sensor noise: Ĵ q̇ = 0, not informative, whatever the sensor says.
+    let data = samples(5000, |_| 0.6, 1e-2, false);
+    let s = run(&rls, &data, |_, _| {});
+    assert_eq!((s.updates, s.refused), (0, 5000));
+    assert_eq!(rls.k_hat(&s), 1.0 - 1.0 / (1.0 / (1.0 - 0.2)));
+    assert!(!rls.confidence(&s).converged);
+    // Non-finite input is refused, not absorbed.
+    let mut s = ScalarRlsState::new(&rls);
+    let bad = SVector::<f64, 2>::new(f64::NAN, 1.0);
+    assert!(!rls.update(&mut s, &bad, &SVector::<f64, 2>::new(1.0, 0.0)));
+    assert!(!rls.update(&mut s, &SVector::<f64, 2>::new(1.0, 0.0), &bad));
+    assert_eq!((s.updates, s.refused), (0, 2));
+}
+
+#[test]
+fn with_forgetting_the_estimate_follows_a_tool_picked_up() {
+    // k goes from 0.2 to 0.6 at t = 2 s; with μ = 0.99 (~100 updates of memory) the estimate
+    // is back within 1e-2 of the new k 1 s later; with μ = 1 it is not.
+    let data = samples(4000, |i| if i < 2000 { 0.2 } else { 0.6 }, 1e-3, true);
+    let fast = ScalarRls::try_new(ScalarRlsConfig {
+        forgetting: 0.99,
+        ..ScalarRlsConfig::<f64>::new()
+    })
+    .unwrap();
+    let mut at_3 = 0.0;
+    let s = run(&fast, &data, |i, s| {
+        if i == 3000 {
+            at_3 = fast.k_hat(s);
+        }
+    });
+    assert!((at_3 - 0.6).abs() < 1e-2, "{at_3}");
+    assert!((fast.k_hat(&s) - 0.6).abs() < 1e-3);
+    let slow = ScalarRls::try_new(ScalarRlsConfig {
+        forgetting: 1.0,
+        ..ScalarRlsConfig::<f64>::new()
+    })
+    .unwrap();
+    let s = run(&slow, &data, |_, _| {});
+    assert!((slow.k_hat(&s) - 0.6).abs() > 5e-2, "{}", slow.k_hat(&s));
+}
+
+#[test]
+fn f32_agrees_with_f64() {
+    // The same samples in f32: k̂ within 1e-4 of the f64 estimate at every tick after 100.
+    let data = samples(3000, |_| 0.6, 1e-3, true);
+    let r64 = ScalarRls::try_new(ScalarRlsConfig::<f64>::new()).unwrap();
+    let r32 = ScalarRls::try_new(ScalarRlsConfig::<f32>::new()).unwrap();
+    let mut k64 = Vec::new();
+    run(&r64, &data, |_, s| k64.push(r64.k_hat(s)));
+    let mut worst = 0.0f64;
+    run(&r32, &data, |i, s| {
+        if i >= 100 {
+            worst = worst.max((f64::from(r32.k_hat(s)) - k64[i]).abs());
+        }
+    });
+    assert!(worst < 1e-4, "f32 differs from f64 by {worst}");
+}
+
+#[test]
+fn bad_settings_name_their_field() {
+    let c = ScalarRlsConfig::<f64>::new();
+    for (bad, field) in [
+        (
+            ScalarRlsConfig {
+                forgetting: 0.0,
+                ..c
+            },
+            "estimator.forgetting",
+        ),
+        (
+            ScalarRlsConfig {
+                forgetting: 1.5,
+                ..c
+            },
+            "estimator.forgetting",
+        ),
+        (
+            ScalarRlsConfig {
+                excitation: f64::NAN,
+                ..c
+            },
+            "estimator.excitation",
+        ),
+        (ScalarRlsConfig { k0: 1.0, ..c }, "estimator.k0"),
+        (ScalarRlsConfig { p0: 0.0, ..c }, "estimator.p0"),
+        (
+            ScalarRlsConfig {
+                tolerance: 1.0,
+                ..c
+            },
+            "estimator.tolerance",
+        ),
+    ] {
+        assert_eq!(ScalarRls::try_new(bad).unwrap_err().field, field);
+    }
+    assert_eq!(
+        AdaptiveRelaxation::try_new(1.2, 0.9, 0.9)
+            .unwrap_err()
+            .field,
+        "estimator.target_g"
+    );
+    assert_eq!(
+        AdaptiveRelaxation::try_new(1.0, 0.9, 0.4)
+            .unwrap_err()
+            .field,
+        "estimator.cap"
+    );
+}
+
+#[test]
+fn the_loop_gain_stays_in_0_2_under_adversarial_estimates() {
+    // Any estimate (random, extreme, NaN, infinite, a confident wrong interval) against every
+    // true k in [0, k_max]: g = λ / (1 − k) in (0, 2).
+    let mut noise = Noise(11);
+    let specials = [
+        f64::NAN,
+        f64::INFINITY,
+        -f64::INFINITY,
+        -1.0,
+        0.0,
+        0.999_999,
+        1.0,
+        2.0,
+    ];
+    let pick = |noise: &mut Noise| {
+        let u = noise.next();
+        if u < -0.6 {
+            specials[((u + 1.0) * 20.0) as usize % specials.len()]
+        } else {
+            u.abs()
+        }
+    };
+    let mut adaptive = 0;
+    for k_max in [0.0, 0.5, 0.9, 0.99] {
+        for cap in [0.5, 0.9, 0.999] {
+            let a = AdaptiveRelaxation::try_new(1.0, k_max, cap).unwrap();
+            for _ in 0..20_000 {
+                let est = pick(&mut noise);
+                let c = Confidence {
+                    theta_se: pick(&mut noise),
+                    k_interval: [pick(&mut noise), pick(&mut noise)],
+                    converged: noise.next() > -0.5,
+                };
+                let (lambda, how) = a.lambda(est, &c);
+                adaptive += usize::from(how == Relaxation::Adaptive);
+                for i in 0..=20 {
+                    let k = k_max * i as f64 / 20.0;
+                    let g = lambda / (1.0 - k);
+                    assert!(
+                        g > 0.0 && g < 2.0,
+                        "k̂ {est}, {c:?}, k {k}: λ {lambda}, g {g}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        adaptive > 10_000,
+        "the adversary never reached the adaptive branch"
+    );
+    // And where the estimate is right, g is the target (deadbeat) near k_max.
+    let a = AdaptiveRelaxation::try_new(1.0, 0.9, 0.9).unwrap();
+    let c = Confidence {
+        theta_se: 0.0,
+        k_interval: [0.85, 0.85],
+        converged: true,
+    };
+    let (l, how) = a.lambda(0.85, &c);
+    assert_eq!(how, Relaxation::Adaptive);
+    assert!((l / (1.0 - 0.85) - 1.0f64).abs() < 1e-12);
+    // Below 1 − 2c (1 − k_max) = 0.82 the band's top holds it: g = 0.18 / 0.2 = 0.9 at 0.8.
+    let c = Confidence {
+        k_interval: [0.8, 0.8],
+        ..c
+    };
+    let (l, _) = a.lambda(0.8, &c);
+    assert!((l - a.ceiling()).abs() < 1e-15 && (l / 0.2 - 0.9f64).abs() < 1e-12);
+}
