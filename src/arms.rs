@@ -9,6 +9,7 @@ use crate::scenario::Precision;
 use crate::scenario::{
     ArmKind, JacobianErrorSpec, LawKind, Scenario, ScenarioError, TrajectorySpec,
 };
+use armloop_controller::estimate::Estimator;
 use armloop_controller::safety::{JointLimits, Reflex, Safety, SafetyConfig};
 use armloop_controller::{
     ConfigError, Controller, ControllerConfig, GuardedInverse, JacobianModel, Posture, Resume,
@@ -540,8 +541,36 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             Some(t) => vn(&t.values("controller.torque_limit", N)?),
             None => safety_limits(sc, arms)?.torque.map(T::lit),
         }),
+        estimator: estimator::<T>(sc)?,
     };
     Controller::try_new(config).map_err(|e| config_error(e, sc.controller.precision))
+}
+
+/// The scenario's `[estimator]` in precision `T` (None without one).
+pub fn estimator<T: Real>(sc: &Scenario) -> Result<Option<Estimator<T>>, ScenarioError> {
+    use armloop_controller::estimate::{AdaptiveRelaxation, ScalarRls, ScalarRlsConfig};
+    let Some(e) = &sc.estimator else {
+        return Ok(None);
+    };
+    let p = sc.controller.precision;
+    let rls = ScalarRls::try_new(ScalarRlsConfig {
+        forgetting: T::lit(e.forgetting),
+        excitation: T::lit(e.excitation),
+        k0: T::lit(e.k0),
+        p0: T::lit(e.p0),
+        min_updates: e.min_updates,
+        tolerance: T::lit(e.tolerance),
+    })
+    .map_err(|x| config_error(x, p))?;
+    let relaxation = AdaptiveRelaxation::try_new(
+        T::lit(e.target_g),
+        T::lit(sc.controller.k_max),
+        T::lit(e.cap),
+    )
+    .map_err(|x| config_error(x, p))?;
+    Estimator::try_new(rls, relaxation)
+        .map(Some)
+        .map_err(|x| config_error(x, p))
 }
 
 /// A [`ConfigError`] from the no_std core as a scenario error on the same dotted field.

@@ -83,6 +83,9 @@ pub struct Scenario {
     /// Faults injected into `sim` (the two-process run has real ones).
     #[serde(default)]
     pub faults: FaultSpec,
+    /// Online estimation of the Jacobian error (absent: none).
+    #[serde(default)]
+    pub estimator: Option<EstimatorSpec>,
     /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
     #[serde(skip)]
     pub urdf: Option<armloop_urdf::UrdfArm>,
@@ -161,6 +164,57 @@ impl Default for SafetySpec {
             rearm_ramp: 0.5,
         }
     }
+}
+
+/// What the controller learns online (`[estimator]`): recursive least squares on the scalar
+/// Jacobian error, and the relaxation that follows it (`armloop_controller::estimate`).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorSpec {
+    /// `scalar` (the only kind so far).
+    pub kind: EstimatorKind,
+    /// Forgetting factor μ in (0, 1].
+    pub forgetting: f64,
+    /// Excitation threshold on |Ĵ q̇|², (m/s)².
+    pub excitation: f64,
+    /// Initial guess of k, in [0, 1).
+    pub k0: f64,
+    /// Initial gain P₀ > 0.
+    pub p0: f64,
+    /// Updates before the estimate may count as converged.
+    pub min_updates: u32,
+    /// Relative standard error of the estimate below which it is converged, in (0, 1).
+    pub tolerance: f64,
+    /// Target loop gain g* in (0, 1] (1: deadbeat).
+    pub target_g: f64,
+    /// The band's cap c in [0.5, 1): g ≤ 2c whatever the estimate.
+    pub cap: f64,
+}
+
+impl Default for EstimatorSpec {
+    fn default() -> Self {
+        let c = armloop_controller::estimate::ScalarRlsConfig::<f64>::new();
+        Self {
+            kind: EstimatorKind::Scalar,
+            forgetting: c.forgetting,
+            excitation: c.excitation,
+            k0: c.k0,
+            p0: c.p0,
+            min_updates: c.min_updates,
+            tolerance: c.tolerance,
+            target_g: 1.0,
+            cap: 0.9,
+        }
+    }
+}
+
+/// Which estimator.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// Recursive least squares on the scalar error k.
+    #[default]
+    Scalar,
 }
 
 /// Faults that `sim` injects between the controller and the plant, each a window

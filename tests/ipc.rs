@@ -412,6 +412,22 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
     // A whole period of deadline and a polling controller: misses are rare, but allowed.
     let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
     run_matches_sim(dir.path(), &sc);
+    // With a controller that learns (its estimate is state carried from step to step).
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n[estimator]\n");
+    run_matches_sim(dir.path(), &sc);
+    let log = csv_rows(&dir.path().join("run/log.csv"));
+    let adapted = log
+        .iter()
+        .filter(|r| {
+            let flags: u16 = r.split(',').nth(20).unwrap().parse().unwrap();
+            flags & armloop_controller::Flags::ADAPTED.bits() != 0
+        })
+        .count();
+    assert!(
+        adapted > 1500,
+        "λ set by the estimate on {adapted} of 2000 ticks"
+    );
 }
 
 #[test]

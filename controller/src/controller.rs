@@ -1,4 +1,5 @@
 //! Feedback linearisation around a law: τ = M p + h, with guards, limits and flags.
+use crate::estimate::{Estimator, EstimatorState, Relaxation};
 use crate::{
     ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, PaperLaw,
     Reference, StepError,
@@ -29,6 +30,8 @@ pub struct ControllerState<T: Real, const N: usize> {
     pub saturated_steps: u64,
     /// Steps that fell back to the defined output.
     pub fallback_steps: u64,
+    /// The online estimate (None until the first step of a controller with an estimator).
+    pub estimate: Option<EstimatorState<T>>,
 }
 
 impl<T: Real, const N: usize> ControllerState<T, N> {
@@ -44,6 +47,7 @@ impl<T: Real, const N: usize> ControllerState<T, N> {
             singular_steps: 0,
             saturated_steps: 0,
             fallback_steps: 0,
+            estimate: None,
         }
     }
 }
@@ -109,6 +113,9 @@ pub struct ControllerConfig<T: Real, A, const N: usize, const D: usize, K = A> {
     pub inverse: GuardedInverse<T>,
     /// Optional symmetric per-joint torque limits |τ_i| ≤ limit_i, N·m.
     pub torque_limit: Option<SVector<T, N>>,
+    /// Online estimation of the scalar Jacobian error (None: none): it sets λ of the paper
+    /// law, and corrects Ĵ for computed torque.
+    pub estimator: Option<Estimator<T>>,
 }
 
 impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D, K> {
@@ -122,6 +129,7 @@ impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D,
             posture: None,
             inverse: GuardedInverse::default(),
             torque_limit: None,
+            estimator: None,
         }
     }
 
@@ -193,7 +201,7 @@ where
             Some(field) => {
                 self.fallback(m, Flags::NON_FINITE_INPUT, StepError::NonFiniteInput(field))
             }
-            None => self.linearise(m, r),
+            None => self.linearise(state, m, r),
         };
         if let Some(limit) = &self.config.torque_limit {
             let clipped = cmd.tau.zip_map(limit, |t, l| t.max(-l).min(l));
@@ -211,10 +219,34 @@ where
     }
 
     #[inline]
-    fn linearise(&self, m: &Measurement<T, N, D>, r: &Reference<T, D>) -> Command<T, N> {
+    fn linearise(
+        &self,
+        state: &mut ControllerState<T, N>,
+        m: &Measurement<T, N, D>,
+        r: &Reference<T, D>,
+    ) -> Command<T, N> {
         let terms = self.config.model.terms(&m.q, &m.qd);
-        let (j_hat, jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
+        let (mut j_hat, mut jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
+        let mut adapted = false;
+        let mut relaxation = None;
+        if let Some(e) = &self.config.estimator {
+            // The sample: the sensor's Ẋ against the model's Ĵ q̇.
+            let jq = j_hat * m.qd;
+            let s = state.estimate.get_or_insert_with(|| e.state());
+            let a = e.observe(s, &m.xd, &jq);
+            adapted = a.mode == Relaxation::Adaptive;
+            match self.config.law {
+                Law::Paper(_) => relaxation = Some(a.lambda),
+                Law::ComputedTorque(_) => {
+                    if let Some(theta) = a.correction {
+                        j_hat *= theta;
+                        jdot_qdot_hat *= theta;
+                    }
+                }
+            }
+        }
         let input = LawInput {
+            relaxation,
             meas: m,
             reference: r,
             gains: &self.config.gains,
@@ -233,6 +265,9 @@ where
         let mut flags = Flags::empty();
         if singular {
             flags.insert(Flags::SINGULAR);
+        }
+        if adapted {
+            flags.insert(Flags::ADAPTED);
         }
         Command {
             tau,

@@ -31,6 +31,9 @@ impl Flags {
     pub const REARMED: Flags = Flags(1 << 11);
     /// Controller: the plant reported its safe stop; the reference is paused.
     pub const PAUSED: Flags = Flags(1 << 12);
+    /// Controller: the online estimate of the Jacobian error set λ (paper law) or corrected
+    /// Ĵ (computed torque) this step.
+    pub const ADAPTED: Flags = Flags(1 << 13);
 
     /// No flag set.
     pub const fn empty() -> Self {

@@ -17,6 +17,8 @@ pub struct LawInput<'a, T: Real, const N: usize, const D: usize> {
     pub jdot_qdot_hat: &'a SVector<T, D>,
     /// The null-space posture acceleration z = Kp₀ (q₀ − q) − Kv₀ q̇ (zero without one).
     pub posture: SVector<T, N>,
+    /// λ for this step from the online estimate, instead of the law's own (None: the law's).
+    pub relaxation: Option<T>,
 }
 
 /// A task-space law in feedback-linearised form: it returns the joint acceleration p of

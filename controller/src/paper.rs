@@ -82,6 +82,7 @@ impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for PaperLaw<T
         let residual = input.gains.command(input.meas, input.reference) - input.meas.xdd;
         let z = input.posture - input.meas.qdd;
         let (y, null, singular) = inverse.solve_with_null(input.j_hat, &residual, &z);
-        (y * self.relaxation + input.meas.qdd + null, singular)
+        let lambda = input.relaxation.unwrap_or(self.relaxation);
+        (y * lambda + input.meas.qdd + null, singular)
     }
 }

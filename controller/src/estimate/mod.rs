@@ -10,3 +10,79 @@ pub mod scalar;
 
 pub use relaxation::{AdaptiveRelaxation, Relaxation};
 pub use scalar::{Confidence, ScalarRls, ScalarRlsConfig, ScalarRlsState};
+
+use crate::ConfigError;
+use armloop_shared::{Real, SVector};
+
+/// What the controller learns online: the scalar estimate and the relaxation that follows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimator<T: Real> {
+    /// The estimator of k.
+    pub rls: ScalarRls<T>,
+    /// λ from it (the paper law).
+    pub relaxation: AdaptiveRelaxation<T>,
+}
+
+/// The estimator's state and what it last decided.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimatorState<T: Real> {
+    /// The estimate.
+    pub rls: ScalarRlsState<T>,
+    /// The λ of the last step.
+    pub lambda: T,
+    /// Which rule gave it.
+    pub mode: Relaxation,
+}
+
+/// One step's use of the estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptation<T: Real> {
+    /// λ for the paper law.
+    pub lambda: T,
+    /// Which rule gave it.
+    pub mode: Relaxation,
+    /// θ̂ = 1/(1 − k̂) to scale Ĵ by, when the estimate is converged and plausible (computed
+    /// torque: the `naive` law with a corrected Ĵ).
+    pub correction: Option<T>,
+}
+
+impl<T: Real> Estimator<T> {
+    /// The estimator and the relaxation, both validated.
+    pub fn try_new(
+        rls: ScalarRls<T>,
+        relaxation: AdaptiveRelaxation<T>,
+    ) -> Result<Self, ConfigError> {
+        Ok(Self { rls, relaxation })
+    }
+
+    /// The state before the first sample: the prior, λ₀.
+    pub fn state(&self) -> EstimatorState<T> {
+        EstimatorState {
+            rls: ScalarRlsState::new(&self.rls),
+            lambda: self.relaxation.fallback(),
+            mode: Relaxation::Fallback,
+        }
+    }
+
+    /// Takes one sample (measured Ẋ, the model's Ĵ q̇) and decides this step's λ and Ĵ
+    /// correction. Constant time, no allocation.
+    #[inline]
+    pub fn observe<const D: usize>(
+        &self,
+        s: &mut EstimatorState<T>,
+        xd: &SVector<T, D>,
+        jq: &SVector<T, D>,
+    ) -> Adaptation<T> {
+        self.rls.update(&mut s.rls, xd, jq);
+        let k = self.rls.k_hat(&s.rls);
+        let c = self.rls.confidence(&s.rls);
+        let (lambda, mode) = self.relaxation.lambda(k, &c);
+        s.lambda = lambda;
+        s.mode = mode;
+        Adaptation {
+            lambda,
+            mode,
+            correction: (mode == Relaxation::Adaptive).then_some(s.rls.theta),
+        }
+    }
+}

@@ -82,7 +82,7 @@ impl<T: Real> AdaptiveRelaxation<T> {
     /// let sure = Confidence { theta_se: 1e-4, k_interval: [0.849, 0.851], converged: true };
     /// let (l, how) = a.lambda(0.85, &sure);
     /// assert_eq!(how, Relaxation::Adaptive);
-    /// assert!((l - 0.149).abs() < 1e-12); // g = 0.149 / 0.15 ≈ 1: deadbeat
+    /// assert!((l - 0.149f64).abs() < 1e-12); // g = 0.149 / 0.15 ≈ 1: deadbeat
     /// let lost = Confidence { converged: false, ..sure };
     /// assert_eq!(a.lambda(0.85, &lost), (a.fallback(), Relaxation::Fallback));
     /// ```

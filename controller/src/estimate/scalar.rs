@@ -74,7 +74,8 @@ impl<T: Real> Default for ScalarRlsConfig<T> {
 ///     let phi = SVector::<f64, 2>::new((i as f64 * 0.1).sin(), (i as f64 * 0.1).cos());
 ///     rls.update(&mut s, &(phi * 2.5), &phi);
 /// }
-/// assert!((rls.k_hat(&s) - 0.6).abs() < 1e-6 && rls.confidence(&s).converged);
+/// // Within the prior's pull (P₀ = 10³ against 200 samples of |φ|² = 1): 10⁻⁵.
+/// assert!((rls.k_hat(&s) - 0.6).abs() < 1e-5 && rls.confidence(&s).converged);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScalarRls<T: Real> {
