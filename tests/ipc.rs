@@ -736,7 +736,7 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
     // Not asserted here: the loop's heap calls. The intruder's refused ports come and go in
     // the services' lists, and when the VM stalls the intruder with one of them listed,
     // iceoryx2 0.10's publisher builds a connection to it in its next send (a heap
-    // allocation in the loop; README, "Shortfalls"). Every other test asserts 0.
+    // allocation in the loop; README, "A plant that trusts nothing"). Every other test asserts 0.
     let s = json(&out.join("summary.json"));
     assert_eq!(s["safety"]["rejected"], 0, "{s}");
     let _ = p;

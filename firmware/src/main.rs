@@ -1,7 +1,7 @@
 //! armloop-controller on an emulated Cortex-M4F (QEMU mps2-an386, semihosting).
 //!
 //! 1. Replays the golden vectors recorded on the host (`armloop golden`) through each law of
-//!    the paper's 2-link arm, and through the Panda's 6-D pose controller (its chain from the
+//!    the paper's 2-link arm (and the paper law with the online estimator), and through the Panda's 6-D pose controller (its chain from the
 //!    generated `const`s of `armloop model --rust`), and compares every torque with the
 //!    host's f32 output.
 //! 2. Runs a short closed loop on the target: the arm model stepped in f32 by RK4.
@@ -12,10 +12,11 @@
 #![no_std]
 #![no_main]
 
+use armloop_controller::estimate::{AdaptiveRelaxation, Estimator, ScalarRls, ScalarRlsConfig};
 use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};
 use armloop_controller::{
-    ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse, JacobianModel, Law,
-    PaperLaw, Posture, Reference, Trajectory,
+    ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse,
+    JacobianModel, Law, PaperLaw, Posture, Reference, Trajectory,
 };
 use armloop_shared::{
     rk4_step, Chain, Dynamics, JointState, Kinematics, Measurement, SVector, SerialArm, TwoLink,
@@ -40,6 +41,19 @@ struct Config {
     lambda: [u32; 1],
     ratio_min: [u32; 1],
     damping: [u32; 1],
+}
+
+/// The online estimator's settings (`[estimator]`), floats as IEEE-754 bits.
+struct EstimatorBits {
+    forgetting: [u32; 1],
+    excitation: [u32; 1],
+    k0: [u32; 1],
+    p0: [u32; 1],
+    min_updates: u32,
+    tolerance: [u32; 1],
+    target_g: [u32; 1],
+    k_max: [u32; 1],
+    cap: [u32; 1],
 }
 
 /// A URDF arm's tick: t, q, q̇, q̈ (N each), X, Ẋ, Ẍ (D each) in `m` (M = 1 + 3N + 3D);
@@ -118,12 +132,38 @@ enum Kind {
     Paper,
     Naive,
     Exact,
+    /// The paper law with the online estimator setting λ.
+    Adaptive,
+}
+
+/// The estimator of the vectors, validated as on the host.
+fn estimator(e: &EstimatorBits) -> Estimator<f32> {
+    let rls = ScalarRls::try_new(ScalarRlsConfig {
+        forgetting: f(e.forgetting[0]),
+        excitation: f(e.excitation[0]),
+        k0: f(e.k0[0]),
+        p0: f(e.p0[0]),
+        min_updates: e.min_updates,
+        tolerance: f(e.tolerance[0]),
+    });
+    let relax = AdaptiveRelaxation::try_new(f(e.target_g[0]), f(e.k_max[0]), f(e.cap[0]));
+    match (rls, relax) {
+        (Ok(rls), Ok(relax)) => Estimator {
+            rls,
+            relaxation: relax,
+        },
+        _ => {
+            hprintln!("estimator configuration refused");
+            debug::exit(debug::EXIT_FAILURE);
+            loop {}
+        }
+    }
 }
 
 fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2, 2> {
     let arm = TwoLink::<f32>::paper();
     let (jacobian, law) = match kind {
-        Kind::Paper => (
+        Kind::Paper | Kind::Adaptive => (
             JacobianModel::Scalar { k: f(c.k[0]) },
             Law::Paper(PaperLaw {
                 relaxation: f(c.lambda[0]),
@@ -148,6 +188,9 @@ fn controller(c: &Config, kind: Kind) -> Controller<f32, TwoLink<f32>, 2, 2> {
         ratio_min: f(c.ratio_min[0]),
         damping: f(c.damping[0]),
     };
+    if kind == Kind::Adaptive {
+        cfg.estimator = Some(estimator(&ADAPTIVE_ESTIMATOR));
+    }
     validated(cfg)
 }
 
@@ -511,11 +554,15 @@ fn replay_safety(safety: &Safety<f32, 2>) -> u32 {
 #[inline(never)]
 fn safety_instructions(safety: &Safety<f32, 2>, per_tick: u32) -> u32 {
     let ticks = &SAFETY[300..350];
-    let prepared: [(SVector<f32, 2>, SVector<f32, 2>, SVector<f32, 2>, SVector<f32, 2>); 50] =
-        core::array::from_fn(|i| {
-            let t = &ticks[i];
-            (v2(&t.q), v2(&t.qd), v2(&t.g), v2(&t.cmd))
-        });
+    let prepared: [(
+        SVector<f32, 2>,
+        SVector<f32, 2>,
+        SVector<f32, 2>,
+        SVector<f32, 2>,
+    ); 50] = core::array::from_fn(|i| {
+        let t = &ticks[i];
+        (v2(&t.q), v2(&t.qd), v2(&t.g), v2(&t.cmd))
+    });
     let mut st = SafetyState::new();
     let reps = 20u32;
     let start = SYST::get_current();
@@ -639,11 +686,21 @@ fn main() -> ! {
         ("paper", &PAPER_CONFIG, Kind::Paper, &PAPER),
         ("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE),
         ("exact", &EXACT_CONFIG, Kind::Exact, &EXACT),
+        (
+            "paper + estimator",
+            &ADAPTIVE_CONFIG,
+            Kind::Adaptive,
+            &ADAPTIVE,
+        ),
     ] {
         worst = worst.max(replay(name, &controller(c, kind), ticks, two_link_tick));
     }
     let panda = chain_controller(
-        chain(&panda_chain::JOINTS, &panda_chain::TIP, panda_chain::GRAVITY),
+        chain(
+            &panda_chain::JOINTS,
+            &panda_chain::TIP,
+            panda_chain::GRAVITY,
+        ),
         &PANDA_CONFIG,
     );
     worst = worst.max(replay("panda pose (paper)", &panda, &PANDA, chain_tick));
@@ -669,6 +726,12 @@ fn main() -> ! {
         ("paper", &PAPER_CONFIG, Kind::Paper, &PAPER),
         ("naive", &NAIVE_CONFIG, Kind::Naive, &NAIVE),
         ("exact", &EXACT_CONFIG, Kind::Exact, &EXACT),
+        (
+            "paper + estimator",
+            &ADAPTIVE_CONFIG,
+            Kind::Adaptive,
+            &ADAPTIVE,
+        ),
     ] {
         let prepared = core::array::from_fn(|i| inputs(&ticks[i]));
         measure_step(name, &controller(c, kind), &prepared, per_tick);

@@ -64,6 +64,21 @@ impl<T: Real> AdaptiveRelaxation<T> {
         })
     }
 
+    /// The target g*.
+    pub fn target_g(&self) -> T {
+        self.target_g
+    }
+
+    /// The prior bound k_max.
+    pub fn k_max(&self) -> T {
+        self.k_max
+    }
+
+    /// The band's cap c.
+    pub fn cap(&self) -> T {
+        self.cap
+    }
+
     /// The conservative λ₀ = 1 − k_max.
     pub fn fallback(&self) -> T {
         T::one() - self.k_max
