@@ -2,6 +2,8 @@
 //!
 //! The tests share the machine's two cores, so they run one at a time (a mutex), and none
 //! asserts a timing figure: misses may happen on this VM, and the assertions hold with them.
+mod common;
+use common::shipped;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
@@ -387,22 +389,6 @@ fn replay_is_identical(dir: &Path) {
             "the ticks without a command are the misses"
         );
     }
-}
-
-/// A shipped scenario with its duration shortened and its URDF path made absolute, written
-/// into `dir`.
-fn shipped(dir: &Path, name: &str, duration: f64, extra: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("scenarios").join(name)).unwrap();
-    let text = text
-        .replace(
-            "path = \"../robots/",
-            &format!("path = \"{}/robots/", root.display()),
-        )
-        .replacen("duration = ", &format!("duration = {duration}\n# was "), 1);
-    let p = dir.join(name);
-    std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
-    p
 }
 
 #[test]

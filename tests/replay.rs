@@ -2,8 +2,10 @@
 //! changed gain gives the diff it should, an outage's ticks are named, and bad input gets one
 //! line and exit code 2. (The `run` directories are replayed in tests/ipc.rs, beside the runs
 //! that make them.)
+mod common;
 use armloop::report::LogReader;
 use armloop::Scenario;
+use common::shipped;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -21,22 +23,6 @@ fn armloop(args: &[&str]) -> (i32, String, String) {
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-/// A shipped scenario shortened to `duration` s with `extra` appended, written into `dir`
-/// (its URDF path made absolute).
-fn shipped(dir: &Path, name: &str, duration: f64, extra: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("scenarios").join(name)).unwrap();
-    let text = text
-        .replace(
-            "path = \"../robots/",
-            &format!("path = \"{}/robots/", root.display()),
-        )
-        .replacen("duration = ", &format!("duration = {duration}\n# was "), 1);
-    let p = dir.join(name);
-    std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
-    p
 }
 
 /// `armloop sim` of `sc` into `dir/sim`.
