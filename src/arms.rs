@@ -515,7 +515,7 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let exact = c.law == LawKind::Exact;
     let jacobian = match (exact, &sc.jacobian_error, &arms.believed) {
         (true, _, _) | (false, JacobianErrorSpec::None, _) => JacobianModel::Exact,
-        (false, JacobianErrorSpec::Scalar { k }, _) => JacobianModel::Scalar { k: T::lit(*k) },
+        (false, JacobianErrorSpec::Scalar { k, .. }, _) => JacobianModel::Scalar { k: T::lit(*k) },
         (false, JacobianErrorSpec::Parametric { .. }, Some(b)) => {
             JacobianModel::Parametric(b.cast_to::<T>())
         }

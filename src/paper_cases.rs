@@ -95,7 +95,10 @@ pub fn case_scenario(base: &Scenario, case: usize, reading: Reading, law: usize)
     let c = &CASES[case];
     let (kp, kv) = reading.gains(c);
     let mut sc = base.clone();
-    sc.jacobian_error = JacobianErrorSpec::Scalar { k: c.k };
+    sc.jacobian_error = JacobianErrorSpec::Scalar {
+        k: c.k,
+        change: None,
+    };
     sc.controller.law = LAWS[law].1;
     sc.controller.literal = LAWS[law].2;
     sc.controller.relaxation = None;

@@ -18,7 +18,7 @@
 //! The firmware's golden vectors are one use of this: [`replay_each`]'s ticks of a short
 //! `sim`, written as the firmware's Rust (`crate::golden`).
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::report::{LogReader, Row};
+use crate::report::{EstimateRow, LogReader, Row};
 use crate::scenario::{Precision, Scenario};
 use crate::sim::scenario_controller;
 use armloop_shared::{Measurement, Real, SVector};
@@ -45,6 +45,9 @@ pub struct Replayed {
     pub tau: Vec<f64>,
     /// Its flags.
     pub flags: u16,
+    /// Its online estimator's report after the step (None: it has none). A `run`'s log does
+    /// not carry it; this is where a run's estimate is read, exactly.
+    pub estimate: Option<EstimateRow>,
 }
 
 /// The rows of a replay, and which ticks the original controller did not step on.
@@ -135,6 +138,7 @@ fn typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
                 reference: [f(r.x.as_slice()), f(r.xd.as_slice()), f(r.xdd.as_slice())],
                 tau: f(cmd.tau.as_slice()),
                 flags: cmd.flags.bits(),
+                estimate: ctl.estimate(),
             }),
         })?;
     }
@@ -330,24 +334,20 @@ impl Diff {
 /// The columns of `replay.csv`: tick, t, original (1: the original had a command),
 /// rec_tau1…, tau1…, dtau1… (replayed − recorded), rec_flags, flags; the recorded fields are
 /// empty where the original had no command, the replayed ones where the original controller
-/// did not step.
+/// did not step; then the replayed estimator's `k_hat, k_lo, k_hi, lambda` (empty without
+/// one).
 pub fn replay_header(n: usize) -> Vec<String> {
     let mut h: Vec<String> = ["tick", "t", "original"].map(String::from).to_vec();
     for name in ["rec_tau", "tau", "dtau"] {
         h.extend((1..=n).map(|i| format!("{name}{i}")));
     }
     h.extend(["rec_flags", "flags"].map(String::from));
+    h.extend(crate::report::ESTIMATE_COLUMNS.map(String::from));
     h
 }
 
 fn replay_record(buf: &mut ryu::Buffer, t: &ReplayTick) -> Vec<String> {
-    let mut f = |x: f64| {
-        if x.is_finite() {
-            buf.format_finite(x).to_string()
-        } else {
-            x.to_string()
-        }
-    };
+    let mut f = |x: f64| crate::report::float_text(buf, x);
     let row = t.row;
     let n = row.tau.len();
     let none = || (0..n).map(|_| String::new());
@@ -375,6 +375,10 @@ fn replay_record(buf: &mut ryu::Buffer, t: &ReplayTick) -> Vec<String> {
             .as_ref()
             .map_or(String::new(), |r| r.flags.to_string()),
     );
+    match t.replayed.as_ref().and_then(|r| r.estimate) {
+        Some(e) => rec.extend([e.k_hat, e.k_lo, e.k_hi, e.lambda].map(&mut f)),
+        None => rec.extend((0..4).map(|_| String::new())),
+    }
     rec
 }
 

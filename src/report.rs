@@ -62,6 +62,37 @@ pub struct Row {
     /// controller's answer before the scenario's injected command faults (`nan_commands`,
     /// `huge_commands`: those are the link's, not the controller's).
     pub command: Option<(Vec<f64>, u16)>,
+    /// What the controller's online estimator reported after this tick's step, where it has
+    /// one and the row was made beside the controller (`sim`; a `run`'s log leaves it empty:
+    /// `armloop replay` of the run recomputes it exactly).
+    pub estimate: Option<EstimateRow>,
+}
+
+/// The estimator's report in a log row (`k_hat, k_lo, k_hi, lambda`).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct EstimateRow {
+    /// k̂.
+    pub k_hat: f64,
+    /// The low end of its two-standard-error interval (−∞: unbounded).
+    pub k_lo: f64,
+    /// The high end.
+    pub k_hi: f64,
+    /// The λ the paper law used in this step.
+    pub lambda: f64,
+}
+
+impl EstimateRow {
+    /// The row of a controller's report.
+    pub fn of<T: armloop_shared::Real>(
+        r: &armloop_controller::estimate::EstimateReport<T>,
+    ) -> Self {
+        Self {
+            k_hat: r.k_hat.to_f64(),
+            k_lo: r.k_interval[0].to_f64(),
+            k_hi: r.k_interval[1].to_f64(),
+            lambda: r.lambda.to_f64(),
+        }
+    }
 }
 
 impl Row {
@@ -85,6 +116,7 @@ impl Row {
             ref_tick: r.out.replay.ref_tick,
             safe_stop_in: r.out.replay.safe_stop,
             command: r.out.replay.command.map(|(t, f)| (v(t.as_slice()), f)),
+            estimate: None,
         }
     }
 
@@ -228,6 +260,21 @@ pub struct Summary {
     /// (their `k` are absent) and from this summary's statistics.
     #[serde(default)]
     pub log_drops: u64,
+    /// What the online estimator did, where the rows carried its reports.
+    pub estimate: Option<EstimateSummary>,
+}
+
+/// The online estimator over a run.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct EstimateSummary {
+    /// The first tick whose step used the estimate (flag `ADAPTED`), s; None: none did.
+    pub adapted_from: Option<f64>,
+    /// Ticks whose step used it.
+    pub adapted_ticks: u64,
+    /// The last report.
+    pub last: EstimateRow,
+    /// The mean λ over the last second.
+    pub lambda_last_second: f64,
 }
 
 /// The first safe stop of a run.
@@ -397,6 +444,15 @@ pub struct Summarizer {
     flags: FlagCounts,
     stop: Option<StopAcc>,
     moved_from_start: f64,
+    estimate: Option<EstimateAcc>,
+}
+
+#[derive(Clone, Debug)]
+struct EstimateAcc {
+    adapted_from: Option<f64>,
+    adapted_ticks: u64,
+    last: EstimateRow,
+    lambdas: VecDeque<(f64, f64)>,
 }
 
 fn distance(a: &[f64], b: &[f64], n: usize) -> f64 {
@@ -420,6 +476,7 @@ impl Summarizer {
             flags: FlagCounts::default(),
             stop: None,
             moved_from_start: 0.0,
+            estimate: None,
         }
     }
 
@@ -477,6 +534,23 @@ impl Summarizer {
         flags.held += u64::from(has(Flags::HELD));
         flags.safe_stop += u64::from(has(Flags::SAFE_STOP));
         flags.paused += u64::from(has(Flags::PAUSED));
+        if let Some(e) = &r.estimate {
+            let acc = self.estimate.get_or_insert_with(|| EstimateAcc {
+                adapted_from: None,
+                adapted_ticks: 0,
+                last: *e,
+                lambdas: VecDeque::new(),
+            });
+            acc.last = *e;
+            if has(Flags::ADAPTED) {
+                acc.adapted_from.get_or_insert(r.t);
+                acc.adapted_ticks += 1;
+            }
+            acc.lambdas.push_back((r.t, e.lambda));
+            while acc.lambdas.front().is_some_and(|(t, _)| *t < r.t - 1.0) {
+                acc.lambdas.pop_front();
+            }
+        }
         let stopped = has(Flags::SAFE_STOP);
         match &mut self.stop {
             None if stopped => {
@@ -560,6 +634,13 @@ impl Summarizer {
             safety,
             interrupted: None,
             log_drops: 0,
+            estimate: self.estimate.as_ref().map(|e| EstimateSummary {
+                adapted_from: e.adapted_from,
+                adapted_ticks: e.adapted_ticks,
+                last: e.last,
+                lambda_last_second: e.lambdas.iter().map(|(_, l)| l).sum::<f64>()
+                    / e.lambdas.len().max(1) as f64,
+            }),
         }
     }
 
@@ -624,6 +705,14 @@ impl CsvLog {
             }
             None => rec.extend((0..=r.tau.len()).map(|_| String::new())),
         }
+        match &r.estimate {
+            Some(e) => {
+                for x in [e.k_hat, e.k_lo, e.k_hi, e.lambda] {
+                    rec.push(float_text(buf, x));
+                }
+            }
+            None => rec.extend((0..4).map(|_| String::new())),
+        }
         self.w.write_record(&*rec)?;
         Ok(())
     }
@@ -656,8 +745,12 @@ pub fn log_header(n: usize, d: usize) -> Vec<String> {
     head.extend(["tick", "ref_tick", "safe_stop_in"].map(String::from));
     head.extend((1..=n).map(|i| format!("cmd{i}")));
     head.push("cmd_flags".into());
+    head.extend(ESTIMATE_COLUMNS.map(String::from));
     head
 }
+
+/// The estimator's columns at the end of `log.csv` (empty without one).
+pub const ESTIMATE_COLUMNS: [&str; 4] = ["k_hat", "k_lo", "k_hi", "lambda"];
 
 /// A `log.csv` read back row by row (constant memory), exactly as it was written: every
 /// float parses to the bits that ran.
@@ -811,6 +904,18 @@ impl<R: std::io::Read> LogReader<R> {
             let tau: Result<Vec<f64>, String> = (cmd_at..cmd_at + n).map(float).collect();
             Some((tau?, small(cmd_at + n)?))
         };
+        let est_at = cmd_at + n + 1;
+        let estimate = if (est_at..est_at + 4).all(|i| r.get(i) == Some("")) {
+            None
+        } else {
+            let v: Vec<f64> = (est_at..est_at + 4).map(float).collect::<Result<_, _>>()?;
+            Some(EstimateRow {
+                k_hat: v[0],
+                k_lo: v[1],
+                k_hi: v[2],
+                lambda: v[3],
+            })
+        };
         Ok(Row {
             k,
             t,
@@ -827,13 +932,14 @@ impl<R: std::io::Read> LogReader<R> {
             ref_tick,
             safe_stop_in,
             command,
+            estimate,
         })
     }
 }
 
 /// A float as the log writes it: the shortest decimal that parses back to the same bits, or
 /// `NaN`, `inf`, `-inf`.
-fn float_text(buf: &mut ryu::Buffer, x: f64) -> String {
+pub fn float_text(buf: &mut ryu::Buffer, x: f64) -> String {
     if x.is_finite() {
         buf.format_finite(x).to_string()
     } else {

@@ -421,6 +421,9 @@ pub enum JacobianErrorSpec {
     Scalar {
         /// 0 ≤ k < 1.
         k: f64,
+        /// k changes once during the run (a tool picked up): from `at` on, Ĵ = (1 − k') J.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        change: Option<KChange>,
     },
     /// Ĵ from an arm with other link lengths (masses do not enter J).
     Parametric {
@@ -434,6 +437,21 @@ pub enum JacobianErrorSpec {
         /// URDF: joint zero offsets the controller's model has, per joint, rad.
         joint_offset: Option<Vec<f64>>,
     },
+}
+
+/// A change of the scalar Jacobian error during a run (`[jacobian_error.change]`): the
+/// world changes, not the controller's belief, so the error it has to live with does.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct KChange {
+    /// When, s (measurement time).
+    pub at: f64,
+    /// The error from then on, in [0, 1).
+    pub k: f64,
+    /// The paper law's λ from then on (default: unchanged). With λ = 1 − k before and after
+    /// it is the oracle that knows the tool.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<f64>,
 }
 
 /// Which law.
@@ -841,12 +859,34 @@ impl Scenario {
         }
         match &self.jacobian_error {
             JacobianErrorSpec::None => {}
-            JacobianErrorSpec::Scalar { k } => {
+            JacobianErrorSpec::Scalar { k, change } => {
                 if !(0.0..1.0).contains(k) {
                     return Err(err(
                         "jacobian_error.k",
                         format!("must be in [0, 1), got {k}"),
                     ));
+                }
+                if let Some(c) = change {
+                    if !(c.at.is_finite() && c.at >= 0.0) {
+                        return Err(err(
+                            "jacobian_error.change.at",
+                            format!("must be finite and >= 0, got {}", c.at),
+                        ));
+                    }
+                    if !(0.0..1.0).contains(&c.k) {
+                        return Err(err(
+                            "jacobian_error.change.k",
+                            format!("must be in [0, 1), got {}", c.k),
+                        ));
+                    }
+                    if let Some(l) = c.relaxation {
+                        if !(l > 0.0 && l < 2.0) {
+                            return Err(err(
+                                "jacobian_error.change.relaxation",
+                                format!("must be in (0, 2), got {l}"),
+                            ));
+                        }
+                    }
                 }
             }
             JacobianErrorSpec::Parametric {
@@ -1309,6 +1349,27 @@ impl Scenario {
             a.l2 = o.l2.unwrap_or(a.l2);
         }
         a
+    }
+
+    /// The scenario after its `[jacobian_error.change]`, if it has one: k replaced, and λ
+    /// where the change gives one.
+    pub fn after_change(&self) -> Option<(f64, Scenario)> {
+        let JacobianErrorSpec::Scalar {
+            change: Some(c), ..
+        } = &self.jacobian_error
+        else {
+            return None;
+        };
+        let mut sc = self.clone();
+        sc.jacobian_error = JacobianErrorSpec::Scalar {
+            k: c.k,
+            change: None,
+        };
+        if let Some(l) = c.relaxation {
+            sc.controller.relaxation = Some(l);
+            sc.controller.literal = false;
+        }
+        Some((c.at, sc))
     }
 
     /// The paper law's λ: explicit, literal (1) or 1 − k_max.

@@ -1,7 +1,7 @@
 //! The offline closed-loop simulation of a scenario: plant (f64) and controller (f32 or f64)
 //! stepped in one process, for any arm.
 use crate::arms::{self, ArmModel, Arms, Visit};
-use crate::report::{Log, Row, SafetyReport};
+use crate::report::{EstimateRow, Log, Row, SafetyReport};
 use crate::scenario::{FaultSpec, Precision, Scenario, ScenarioError};
 use armloop_controller::safety::{Mode, Safety, SafetyState};
 use armloop_controller::{
@@ -14,6 +14,9 @@ use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
 /// state.
 pub struct ScenarioController<T: Real, A, const N: usize, const D: usize> {
     controller: Controller<T, A, N, D>,
+    /// The controller from a time on, s (`[jacobian_error.change]`): the same state steps
+    /// through it.
+    after: Option<(f64, Controller<T, A, N, D>)>,
     trajectory: Trajectory<T, D>,
     resume: Resume,
     clock: ResumeState<T, D>,
@@ -32,6 +35,7 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
     ) -> Self {
         Self {
             controller,
+            after: None,
             trajectory,
             resume,
             clock: ResumeState::default(),
@@ -58,7 +62,11 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
             &mc.xdd,
             safe_stop,
         );
-        let mut cmd = self.controller.step(&mut self.state, &mc, &r);
+        let ctl = match &self.after {
+            Some((at, c)) if m.t >= *at => c,
+            _ => &self.controller,
+        };
+        let mut cmd = ctl.step(&mut self.state, &mc, &r);
         cmd.flags.insert(paused);
         self.last_reference = Some(r);
         let tau = cmd.tau.map(|x| x.to_f64());
@@ -73,6 +81,13 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
             },
         };
         (cmd, out)
+    }
+
+    /// From measurement time `at` (s) on, steps through `controller` instead (a change of the
+    /// world mid-run: `[jacobian_error.change]`).
+    pub fn then(mut self, at: f64, controller: Controller<T, A, N, D>) -> Self {
+        self.after = Some((at, controller));
+        self
     }
 
     /// The reference the last step tracked.
@@ -100,6 +115,13 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
     pub fn controller(&self) -> &Controller<T, A, N, D> {
         &self.controller
     }
+
+    /// What its online estimator reported after the last step (None: it has none, or has
+    /// not stepped).
+    pub fn estimate(&self) -> Option<EstimateRow> {
+        let e = self.controller.config().estimator.as_ref()?;
+        Some(EstimateRow::of(&e.report(self.state.estimate.as_ref()?)))
+    }
 }
 
 /// The scenario controller in scalar `T` on the scenario's arms.
@@ -107,11 +129,15 @@ pub fn scenario_controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: 
     sc: &Scenario,
     arms: &Arms<A, N, D>,
 ) -> Result<ScenarioController<T, A::Cast<T>, N, D>, ScenarioError> {
-    Ok(ScenarioController::new(
+    let c = ScenarioController::new(
         arms::controller::<T, A, N, D>(sc, arms)?,
         arms::trajectory(sc),
         arms::resume(sc)?,
-    ))
+    );
+    Ok(match sc.after_change() {
+        Some((at, after)) => c.then(at, arms::controller::<T, A, N, D>(&after, arms)?),
+        None => c,
+    })
 }
 
 /// The plant's safety layer with its state: what stands between any command and the arm, in
@@ -192,12 +218,15 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let faults = &sc.faults;
     let huge = guard.limits().torque * 10.0;
     let mut reference = SVector::<f64, D>::zeros();
+    // The estimator's report of this tick's step, for its row (none at a tick without one).
+    let estimate = std::cell::Cell::new(None);
     let status = run_each(
         &mut p,
         sc.ticks(),
         |m| {
             // An outage: no state reaches the controller, no command the plant.
             if FaultSpec::active(&faults.outage, m.t) {
+                estimate.set(None);
                 let stop = guard.safe_stop();
                 let (tau, flags) = guard.apply(m, None);
                 return TickOutput {
@@ -212,6 +241,7 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
                 };
             }
             let (_, mut out) = c.step(m, guard.safe_stop());
+            estimate.set(c.estimate());
             reference = out.reference;
             if FaultSpec::active(&faults.nan_commands, m.t) {
                 out.tau = SVector::repeat(f64::NAN);
@@ -223,7 +253,11 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             out.flags |= flags.bits();
             out
         },
-        |r| each(&Row::of(r)),
+        |r| {
+            let mut row = Row::of(r);
+            row.estimate = estimate.get();
+            each(&row)
+        },
     );
     Ok((status, SafetyReport::of(guard.state())))
 }

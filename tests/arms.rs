@@ -106,7 +106,10 @@ fn the_matrix_stability_test_predicts_the_panda() {
     let scalar = |literal: bool| {
         let mut sc = load("panda-circle.toml");
         sc.duration = 2.0;
-        sc.jacobian_error = JacobianErrorSpec::Scalar { k: 0.6 };
+        sc.jacobian_error = JacobianErrorSpec::Scalar {
+            k: 0.6,
+            change: None,
+        };
         sc.controller.literal = literal;
         sc
     };

@@ -277,3 +277,35 @@ fn bad_input_gets_one_line_and_exit_code_2() {
         assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
     }
 }
+
+#[test]
+fn a_replay_recomputes_the_estimate_the_log_carries() {
+    // The estimator's columns of a sim's log and of its replay are the same text: the
+    // estimate of a `run` (whose log cannot carry it) is read from its replay.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(dir.path(), "default-estimator.toml", 0.5, "");
+    let src = sim(dir.path(), &sc);
+    let report = replay(&src, dir.path(), "replay", &[]);
+    assert_eq!(report["identical"], true);
+    let cols = |path: &Path| {
+        let mut r = csv::Reader::from_path(path).unwrap();
+        let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        let at: Vec<usize> = ["k_hat", "k_lo", "k_hi", "lambda"]
+            .iter()
+            .map(|c| head.iter().position(|h| h == c).unwrap())
+            .collect();
+        r.records()
+            .map(|x| {
+                let x = x.unwrap();
+                at.iter().map(|i| x[*i].to_string()).collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    let (logged, replayed) = (
+        cols(&src.join("log.csv")),
+        cols(&dir.path().join("replay/replay.csv")),
+    );
+    assert_eq!(logged.len(), 500);
+    assert!(logged.iter().all(|r| r.iter().all(|x| !x.is_empty())));
+    assert_eq!(logged, replayed);
+}

@@ -34,6 +34,23 @@ pub struct EstimatorState<T: Real> {
     pub mode: Relaxation,
 }
 
+/// What the estimator reports after a step: the estimate, its interval and the λ it chose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EstimateReport<T: Real> {
+    /// k̂ = 1 − 1/θ̂.
+    pub k_hat: T,
+    /// The two-standard-error interval of k ([`Confidence::k_interval`]).
+    pub k_interval: [T; 2],
+    /// Whether it has converged ([`Confidence::converged`]).
+    pub converged: bool,
+    /// The λ of the last step.
+    pub lambda: T,
+    /// Which rule gave it.
+    pub mode: Relaxation,
+    /// Samples it learned from.
+    pub updates: u64,
+}
+
 /// One step's use of the estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptation<T: Real> {
@@ -61,6 +78,39 @@ impl<T: Real> Estimator<T> {
             rls: ScalarRlsState::new(&self.rls),
             lambda: self.relaxation.fallback(),
             mode: Relaxation::Fallback,
+        }
+    }
+
+    /// The estimate in `s`, its confidence and the last λ.
+    ///
+    /// ```
+    /// use armloop_controller::estimate::{
+    ///     AdaptiveRelaxation, Estimator, Relaxation, ScalarRls, ScalarRlsConfig,
+    /// };
+    /// use armloop_shared::SVector;
+    /// let e = Estimator::try_new(
+    ///     ScalarRls::try_new(ScalarRlsConfig::<f64>::new()).unwrap(),
+    ///     AdaptiveRelaxation::try_new(1.0, 0.9, 0.9).unwrap(),
+    /// )
+    /// .unwrap();
+    /// let mut s = e.state();
+    /// let jq = SVector::<f64, 2>::new(0.1, -0.2);
+    /// for _ in 0..200 {
+    ///     e.observe(&mut s, &(jq * 2.5), &jq); // k = 0.6: Ẋ = Ĵq̇ / (1 − k)
+    /// }
+    /// let r = e.report(&s);
+    /// assert!((r.k_hat - 0.6).abs() < 1e-9 && r.converged);
+    /// assert_eq!((r.mode, r.updates), (Relaxation::Adaptive, 200));
+    /// ```
+    pub fn report(&self, s: &EstimatorState<T>) -> EstimateReport<T> {
+        let c = self.rls.confidence(&s.rls);
+        EstimateReport {
+            k_hat: self.rls.k_hat(&s.rls),
+            k_interval: c.k_interval,
+            converged: c.converged,
+            lambda: s.lambda,
+            mode: s.mode,
+            updates: s.rls.updates,
         }
     }
 
