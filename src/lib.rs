@@ -5,6 +5,7 @@
 #![deny(missing_docs)]
 
 pub mod arms;
+pub mod estimator_study;
 pub mod fuzz;
 pub mod golden;
 pub mod ipc;

@@ -232,6 +232,11 @@ enum Command {
         /// Run the paper's five cases under every law and both gain readings.
         #[arg(long)]
         paper: bool,
+        /// Run the estimator study: fixed, adaptive and oracle λ on the paper's cases, a tool
+        /// picked up at 2 s and the tool scenarios, at three noise levels (needs `scenarios/`
+        /// of the repository in the current directory; default output out/estimator).
+        #[arg(long, conflicts_with_all = ["paper", "scenario"])]
+        estimator_study: bool,
     },
     /// Run plant and controller as two processes (over iceoryx2, UDP or a Unix socket) and
     /// print the timing report.
@@ -493,9 +498,21 @@ fn main() -> ExitCode {
             }
         },
         Command::Sim {
+            estimator_study: true,
+            out,
+            ..
+        } => match estimator_study(out.as_deref()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(2)
+            }
+        },
+        Command::Sim {
             scenario,
             out,
             paper,
+            ..
         } => {
             let loaded = match (&scenario, paper) {
                 (Some(p), _) => Scenario::load(p).map_err(|e| format!("{}: {e}", p.display())),
@@ -574,6 +591,24 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<(), String> {
     }
     println!(
         "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg, {0}/scenario.toml",
+        dir.display()
+    );
+    Ok(())
+}
+
+fn estimator_study(out: Option<&Path>) -> Result<(), String> {
+    let dir = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("out").join("estimator"));
+    let scenarios = Path::new("scenarios");
+    let paper = Scenario::parse(PAPER_BASE).map_err(|e| format!("paper.toml: {e}"))?;
+    let default = scenarios.join("default.toml");
+    let default = Scenario::load(&default).map_err(|e| format!("{}: {e}", default.display()))?;
+    let cases = armloop::estimator_study::cases(&paper, &default, scenarios)?;
+    let table = armloop::estimator_study::run_all(&cases, &dir)?;
+    print!("{table}");
+    println!(
+        "wrote {0}/estimator.md, {0}/estimator.json, {0}/convergence.svg",
         dir.display()
     );
     Ok(())

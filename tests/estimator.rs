@@ -92,3 +92,167 @@ fn bad_estimator_values_name_their_field() {
         assert_eq!(e.to_string().lines().count(), 1, "{e}");
     }
 }
+
+/// The default scenario with `[estimator]` and k = 0.3 → 0.7 at t = 2 s.
+fn pickup(extra: &str) -> Scenario {
+    default_with(
+        &format!(
+            "[estimator]\nforgetting = 0.995\n[jacobian_error.change]\nat = 2.0\nk = 0.7\n{extra}"
+        ),
+        0.3,
+    )
+}
+
+#[test]
+fn the_log_carries_the_estimate_and_reads_it_back_to_the_bit() {
+    let mut sc = default_with("[estimator]\n", 0.6);
+    sc.duration = 0.5;
+    let log = armloop::sim::simulate(&sc).unwrap();
+    // Every row has the report of its step; λ moves off λ₀ exactly where ADAPTED begins.
+    assert!(log.rows.iter().all(|r| r.estimate.is_some()));
+    let first = log
+        .rows
+        .iter()
+        .position(|r| Flags(r.flags).contains(Flags::ADAPTED))
+        .unwrap();
+    let e = |i: usize| log.rows[i].estimate.unwrap();
+    assert_eq!(e(first - 1).lambda.to_bits(), (1.0f64 - 0.9).to_bits());
+    assert!(e(first).lambda > 0.1);
+    let last = e(log.rows.len() - 1);
+    assert!((last.k_hat - 0.6).abs() < 1e-5, "{last:?}");
+    assert!(last.k_lo <= 0.6 && 0.6 <= last.k_hi, "{last:?}");
+    // The summary's first adapted tick is that row's time.
+    let s = summarize("t", &log);
+    let est = s.estimate.unwrap();
+    assert_eq!(est.adapted_from, Some(log.rows[first].t));
+    assert_eq!(est.adapted_ticks as usize, log.rows.len() - first);
+    // Written and read back: the same bits, including −∞ ends of the interval.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("log.csv");
+    armloop::report::write_csv(&path, &log).unwrap();
+    let mut r = armloop::report::LogReader::open(&path).unwrap();
+    let mut i = 0;
+    while let Some(row) = r.next_row() {
+        let (a, b) = (
+            row.unwrap().estimate.unwrap(),
+            log.rows[i].estimate.unwrap(),
+        );
+        for (x, y) in [
+            (a.k_hat, b.k_hat),
+            (a.k_lo, b.k_lo),
+            (a.k_hi, b.k_hi),
+            (a.lambda, b.lambda),
+        ] {
+            assert_eq!(x.to_bits(), y.to_bits(), "row {i}");
+        }
+        i += 1;
+    }
+    assert_eq!(i, log.rows.len());
+    // Without an estimator the columns are empty, and read back as none.
+    let mut plain = default_with("", 0.6);
+    plain.duration = 0.1;
+    let log = armloop::sim::simulate(&plain).unwrap();
+    assert!(log.rows.iter().all(|r| r.estimate.is_none()));
+    assert!(summarize("t", &log).estimate.is_none());
+}
+
+#[test]
+fn a_tool_picked_up_mid_run_changes_k_there_and_the_estimate_follows() {
+    let with = armloop::sim::simulate(&pickup("")).unwrap();
+    let without =
+        armloop::sim::simulate(&default_with("[estimator]\nforgetting = 0.995\n", 0.3)).unwrap();
+    // Up to the change the runs are the same to the bit; from it on they differ.
+    let at = with.rows.iter().position(|r| r.t >= 2.0).unwrap();
+    for i in 0..at {
+        assert_eq!(with.rows[i], without.rows[i], "tick {i}");
+    }
+    assert_ne!(with.rows[at].tau, without.rows[at].tau);
+    let k_at = |t: f64| {
+        with.rows
+            .iter()
+            .find(|r| r.t >= t)
+            .unwrap()
+            .estimate
+            .unwrap()
+    };
+    assert!((k_at(1.99).k_hat - 0.3).abs() < 1e-3, "{:?}", k_at(1.99));
+    // Forgetting 0.995 (a 200-sample memory): it follows within 1e-2 in 1.5 s.
+    assert!((k_at(3.5).k_hat - 0.7).abs() < 1e-2, "{:?}", k_at(3.5));
+    // Right after the change the estimate is unsure, and λ falls back to λ₀ = 0.1.
+    let fell_back = with.rows[at..at + 500]
+        .iter()
+        .any(|r| !Flags(r.flags).contains(Flags::ADAPTED));
+    assert!(fell_back);
+    assert!(summarize("t", &with).ok);
+}
+
+#[test]
+fn a_bad_change_of_k_names_its_field() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    for (change, field) in [
+        ("at = -1.0\nk = 0.5", "jacobian_error.change.at"),
+        ("at = inf\nk = 0.5", "jacobian_error.change.at"),
+        ("at = 1.0\nk = 1.0", "jacobian_error.change.k"),
+        (
+            "at = 1.0\nk = 0.5\nrelaxation = 2.0",
+            "jacobian_error.change.relaxation",
+        ),
+        ("at = 1.0", "jacobian_error"),
+        ("at = 1.0\nk = 0.5\nwhen = 2", "jacobian_error"),
+    ] {
+        let e =
+            Scenario::parse(&format!("{text}\n[jacobian_error.change]\n{change}\n")).unwrap_err();
+        assert!(e.field.starts_with(field), "{change}: {e}");
+        assert_eq!(e.to_string().lines().count(), 1, "{e}");
+    }
+}
+
+#[test]
+fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_naive_law() {
+    use armloop::estimator_study::{cases, run, Mode, NOISE};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let paper = Scenario::load(&root.join("paper.toml")).unwrap();
+    let default = Scenario::load(&root.join("default.toml")).unwrap();
+    let all = cases(&paper, &default, &root).unwrap();
+    assert_eq!(all.len(), 8);
+    for (ci, c) in all.iter().enumerate() {
+        // Noise none and high (the study's low level lies between).
+        for ni in [0, 2] {
+            let rms = |m: Mode| {
+                let (r, _) = run(c, ci, m, ni).unwrap();
+                assert!(r.summary.ok, "{} {m:?}: {}", c.name, r.summary.status);
+                r
+            };
+            let (fixed, adaptive) = (rms(Mode::Fixed), rms(Mode::Adaptive));
+            let (f, a) = (
+                fixed.summary.norm.rms_last_second,
+                adaptive.summary.norm.rms_last_second,
+            );
+            println!(
+                "{} / {}: fixed {f:.3e}, adaptive {a:.3e}",
+                c.name, NOISE[ni].0
+            );
+            assert!(
+                a <= f * 1.001,
+                "{}: adaptive {a} worse than fixed {f}",
+                c.name
+            );
+            let scalar = adaptive.error.is_some();
+            if scalar {
+                // Every scalar case here has k ≤ 0.8 < k_max = 0.9: strictly better, and the
+                // acceleration loop's lag shorter.
+                assert!(a < f * 0.9, "{}: adaptive {a} vs fixed {f}", c.name);
+                assert!(adaptive.lag.unwrap() < fixed.lag.unwrap());
+                if ni == 0 {
+                    assert!(adaptive.error.unwrap() < 1e-6, "{:?}", adaptive.error);
+                    assert!(adaptive.converged_in.unwrap() < 1.5);
+                }
+                // The naive law with the learned Ĵ against the naive law.
+                let naive = rms(Mode::Naive).summary.norm.rms_last_second;
+                let learned = rms(Mode::NaiveLearned).summary.norm.rms_last_second;
+                assert!(learned < naive * 0.2, "{}: {learned} vs {naive}", c.name);
+            }
+        }
+    }
+}
