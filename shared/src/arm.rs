@@ -28,6 +28,23 @@ pub struct ArmTerms<T: Real, const N: usize, const D: usize> {
     pub bias: SVector<T, N>,
 }
 
+/// Kinematics that can carry an extra tool offset at the tip: what an online estimate of an
+/// unknown tool needs.
+///
+/// An offset p of the task point, in the tip's own frame, moves it to x + R p, so its velocity
+/// gains ω × (R p) = Φ(q, q̇) p: linear in p. [`ToolKinematics::tool_regressor`] is Φ (for a
+/// pose, its orientation rows are zero: an offset does not turn the tip);
+/// [`ToolKinematics::with_tool`] is the model with p added.
+pub trait ToolKinematics<T: Real, const N: usize, const D: usize>:
+    Kinematics<T, N, D> + Sized
+{
+    /// Φ(q, q̇), D × 3: the task velocity's change per metre of tool offset along each axis
+    /// of the tip frame (a column is zero where the model cannot carry that offset).
+    fn tool_regressor(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SMatrix<T, D, 3>;
+    /// This model with its task point moved by `p` in the tip frame.
+    fn with_tool(&self, p: &SVector<T, 3>) -> Self;
+}
+
 /// Task-space kinematics of an arm with `N` joints and a task of `D` dimensions. A model of
 /// the kinematics alone is enough for a Jacobian estimate Ĵ.
 pub trait Kinematics<T: Real, const N: usize, const D: usize> {

@@ -31,7 +31,7 @@ pub mod task;
 mod trig;
 mod two_link;
 
-pub use arm::{ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics};
+pub use arm::{ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics, ToolKinematics};
 pub use chain::{Chain, ChainError, FrameSpec, JointKind, JointSpec, Limits};
 pub use integrator::{rk4_step, JointState};
 pub use measurement::{Measurement, ReplayInput};

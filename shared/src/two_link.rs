@@ -1,4 +1,4 @@
-use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics};
+use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics, ToolKinematics};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
 /// Friction of one joint: F(q̇) = viscous · q̇ + coulomb · tanh(q̇ / coulomb_velocity).
@@ -224,6 +224,30 @@ impl<T: Real> Kinematics<T, 2, 2> for TwoLink<T> {
             x: self.fk(&t),
             jacobian: self.jac(&t),
             jdot_qdot: self.jdqd(&t, qd),
+        }
+    }
+}
+
+/// The 2-link arm carries a tool as an extension of its forearm: p = (Δl₂, 0, 0) in the
+/// forearm's frame (x along it); the other two columns of Φ are zero.
+impl<T: Real> ToolKinematics<T, 2, 2> for TwoLink<T> {
+    fn tool_regressor(&self, q: &SVector<T, 2>, qd: &SVector<T, 2>) -> SMatrix<T, 2, 3> {
+        let t = Trig::new(q);
+        let w = qd[0] + qd[1];
+        SMatrix::<T, 2, 3>::new(
+            -w * t.s12,
+            T::zero(),
+            T::zero(),
+            w * t.c12,
+            T::zero(),
+            T::zero(),
+        )
+    }
+
+    fn with_tool(&self, p: &SVector<T, 3>) -> Self {
+        Self {
+            l2: self.l2 + p[0],
+            ..*self
         }
     }
 }

@@ -1,6 +1,6 @@
 //! One conformance suite, run on every arm model: the paper's `TwoLink` in closed form, the
 //! chain of the 2-link URDF, the UR5 and the Panda (each on its task spaces).
-use armloop_shared::{task_error, Dynamics, SMatrix, SVector, SerialArm, TwoLink};
+use armloop_shared::{task_error, Dynamics, SMatrix, SVector, SerialArm, ToolKinematics, TwoLink};
 use armloop_urdf::{load, Selection, URDF_GRAVITY};
 use rand::{Rng, SeedableRng};
 use std::path::Path;
@@ -52,7 +52,10 @@ fn random_state<const N: usize>(
 }
 
 /// Every check of the suite on one model; `name` labels the failures.
-fn conformance<A: SerialArm<f64, N, D>, const N: usize, const D: usize>(name: &str, arm: &A) {
+fn conformance<A, const N: usize, const D: usize>(name: &str, arm: &A)
+where
+    A: SerialArm<f64, N, D> + ToolKinematics<f64, N, D>,
+{
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
     for _ in 0..40 {
         let (q, qd) = random_state::<N>(&mut rng);
@@ -161,6 +164,26 @@ fn conformance<A: SerialArm<f64, N, D>, const N: usize, const D: usize>(name: &s
             "{name}: terms().jdot_qdot"
         );
         assert!(task_error(&t.x, &x).amax() <= 1e-12, "{name}: terms().x");
+        // A tool offset p changes the task velocity by Φ p, exactly (a rigid extension),
+        // and does not change the dynamics model's joints.
+        let p = SVector::<f64, 3>::from_fn(|_, _| rng.random_range(-0.2..0.2));
+        let tool = arm.with_tool(&p);
+        let dv = (tool.jacobian(&q) - arm.jacobian(&q)) * qd;
+        let phi = arm.tool_regressor(&q, &qd);
+        assert!(
+            (dv - phi * p).amax() <= 1e-12 * (1.0 + dv.amax()),
+            "{name}: tool regressor {:e}",
+            (dv - phi * p).amax()
+        );
+        assert!(
+            phi.amax() > 0.0 || qd.amax() == 0.0,
+            "{name}: a zero regressor while moving"
+        );
+        assert_eq!(
+            arm.with_tool(&SVector::zeros()).jacobian(&q),
+            arm.jacobian(&q),
+            "{name}: a zero tool"
+        );
     }
 }
 

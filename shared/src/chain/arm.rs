@@ -3,7 +3,7 @@
 use super::Chain;
 use crate::spatial::Vec3;
 use crate::task::{task_point, task_rows};
-use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics};
+use crate::{ArmTerms, Dynamics, Kinematics, Real, SerialArm, TaskKinematics, ToolKinematics};
 use nalgebra::{SMatrix, SVector};
 
 impl<T: Real, const N: usize, const D: usize> Kinematics<T, N, D> for Chain<T, N> {
@@ -29,6 +29,28 @@ impl<T: Real, const N: usize, const D: usize> Kinematics<T, N, D> for Chain<T, N
             jacobian: task_rows(&self.jacobian_from(&world, &tip.pos)),
             jdot_qdot: task_rows(&jdqd),
         }
+    }
+}
+
+impl<T: Real, const N: usize, const D: usize> ToolKinematics<T, N, D> for Chain<T, N> {
+    fn tool_regressor(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SMatrix<T, D, 3> {
+        let world = self.world_placements(&self.local_placements(q));
+        let tip = self.tip_placement(&world);
+        let j = self.jacobian_from(&world, &tip.pos);
+        let w: Vec3<T> = j.fixed_rows::<3>(3) * qd;
+        // ω × (R p) = [ω]× R p.
+        let phi = crate::spatial::skew(&w) * tip.rot;
+        let mut six = SMatrix::<T, 6, 3>::zeros();
+        six.fixed_rows_mut::<3>(0).copy_from(&phi);
+        task_rows(&six)
+    }
+
+    fn with_tool(&self, p: &SVector<T, 3>) -> Self {
+        let tip = *self.tip();
+        self.with_tip(crate::spatial::Placement {
+            rot: tip.rot,
+            pos: tip.pos + tip.rot * p,
+        })
     }
 }
 
