@@ -17,15 +17,17 @@ use armloop_controller::{
 };
 use armloop_shared::spatial::{Placement, Vec3};
 use armloop_shared::task::rotation_log;
-use armloop_shared::{task_error, Chain, Kinematics, Limits, Real, SVector, SerialArm, TwoLink};
+use armloop_shared::{
+    task_error, Chain, Kinematics, Limits, Real, SVector, SerialArm, ToolKinematics, TwoLink,
+};
 use std::fmt::Debug;
 
 /// An arm model the shell can run in either precision.
 pub trait ArmModel<const N: usize, const D: usize>:
-    SerialArm<f64, N, D> + Copy + Debug + Send + Sync + 'static
+    SerialArm<f64, N, D> + ToolKinematics<f64, N, D> + Copy + Debug + Send + Sync + 'static
 {
     /// The same model in scalar `T`.
-    type Cast<T: Real>: SerialArm<T, N, D> + Copy + Debug + Send;
+    type Cast<T: Real>: SerialArm<T, N, D> + ToolKinematics<T, N, D> + Copy + Debug + Send;
     /// Converts.
     fn cast_to<T: Real>(&self) -> Self::Cast<T>;
     /// A name for messages: `two_link` or `chain`.
@@ -548,7 +550,10 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
 
 /// The scenario's `[estimator]` in precision `T` (None without one).
 pub fn estimator<T: Real>(sc: &Scenario) -> Result<Option<Estimator<T>>, ScenarioError> {
-    use armloop_controller::estimate::{AdaptiveRelaxation, ScalarRls, ScalarRlsConfig};
+    use crate::scenario::EstimatorKind;
+    use armloop_controller::estimate::{
+        AdaptiveRelaxation, ScalarRls, ScalarRlsConfig, ToolRls, ToolRlsConfig,
+    };
     let Some(e) = &sc.estimator else {
         return Ok(None);
     };
@@ -568,9 +573,27 @@ pub fn estimator<T: Real>(sc: &Scenario) -> Result<Option<Estimator<T>>, Scenari
         T::lit(e.cap),
     )
     .map_err(|x| config_error(x, p))?;
-    Estimator::try_new(rls, relaxation)
-        .map(Some)
-        .map_err(|x| config_error(x, p))
+    let estimator = Estimator::try_new(rls, relaxation).map_err(|x| config_error(x, p))?;
+    match (e.kind, &e.tool) {
+        (EstimatorKind::Scalar, Some(_)) => Err(err(
+            "estimator.tool",
+            "only with kind = \"tool\"".to_string(),
+        )),
+        (EstimatorKind::Scalar, None) => Ok(Some(estimator)),
+        (EstimatorKind::Tool, t) => {
+            let t = t.unwrap_or_default();
+            let tool = ToolRls::try_new(ToolRlsConfig {
+                forgetting: T::lit(e.forgetting),
+                excitation: T::lit(t.excitation),
+                p0: T::lit(t.p0),
+                max_offset: T::lit(t.max_offset),
+                min_updates: t.min_updates,
+                tolerance: T::lit(t.tolerance),
+            })
+            .map_err(|x| config_error(x, p))?;
+            Ok(Some(estimator.with_tool(tool)))
+        }
+    }
 }
 
 /// A [`ConfigError`] from the no_std core as a scenario error on the same dotted field.

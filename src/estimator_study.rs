@@ -3,7 +3,9 @@
 //! scenarios, at three sensor-noise levels; the table README shows and the plot of the
 //! estimate converging.
 use crate::report::{EstimateRow, Summarizer, Summary};
-use crate::scenario::{EstimatorSpec, JacobianErrorSpec, KChange, LawKind, NoiseSpec, Scenario};
+use crate::scenario::{
+    EstimatorKind, EstimatorSpec, JacobianErrorSpec, KChange, LawKind, NoiseSpec, Scenario,
+};
 use crate::sim::simulate_each;
 use serde::Serialize;
 use std::fmt::Write;
@@ -53,8 +55,9 @@ pub enum Truth {
         /// (at, k').
         change: Option<(f64, f64)>,
     },
-    /// Not a scalar error (an unknown tool): no true k to compare with.
-    Tool,
+    /// An unknown tool: the offset of the plant's task point from the controller's, in the
+    /// tip frame, m (None: not a plain offset).
+    Tool(Option<[f64; 3]>),
 }
 
 impl Truth {
@@ -66,7 +69,24 @@ impl Truth {
                 ..
             } if t >= at => Some(k),
             Truth::Scalar { k, .. } => Some(k),
-            Truth::Tool => None,
+            Truth::Tool(_) => None,
+        }
+    }
+
+    /// How far a report is from the truth at time t: |k̂ − k| for a scalar error, |p̂ − p|
+    /// (m) for a tool; and the threshold of "within" (0.01, 1 mm).
+    pub fn error(&self, e: &EstimateRow, t: f64) -> Option<(f64, f64)> {
+        match (self, e.tool) {
+            (Truth::Tool(Some(p)), Some(q)) => Some((
+                p.iter()
+                    .zip(q)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt(),
+                1e-3,
+            )),
+            (Truth::Tool(_), _) => None,
+            _ => self.k_at(t).map(|k| ((e.k_hat - k).abs(), 0.01)),
         }
     }
 
@@ -76,7 +96,24 @@ impl Truth {
                 k: *k,
                 change: change.map(|c| (c.at, c.k)),
             },
-            _ => Truth::Tool,
+            _ => {
+                // The plant's tool against the one the controller believes in (a plain offset
+                // when the believed one, if any, has no rotation).
+                let plant = sc.arm.tool.map_or([0.0; 3], |t| t.xyz);
+                let believed = match &sc.jacobian_error {
+                    JacobianErrorSpec::Parametric { tool, .. } => *tool,
+                    _ => None,
+                };
+                Truth::Tool(match believed {
+                    None => Some(plant),
+                    Some(b) if b.rpy == [0.0; 3] => Some([
+                        plant[0] - b.xyz[0],
+                        plant[1] - b.xyz[1],
+                        plant[2] - b.xyz[2],
+                    ]),
+                    Some(_) => None,
+                })
+            }
         }
     }
 }
@@ -90,9 +127,10 @@ pub struct Case {
     pub scenario: Scenario,
 }
 
-/// The study's cases: the paper's five (gains swapped, as `scenarios/paper.toml` reads them), a tool picked up at t = 2 s on
-/// the default circle (k = 0.3 → 0.7), and `panda-tool`, `ur5-tool` from `dir` (with
-/// k_max = 0.5: the prior that the tool changes the Jacobian by less than half).
+/// The study's cases: the paper's five (gains swapped, as `scenarios/paper.toml` reads them), a
+/// tool picked up at t = 2 s on the default circle (k = 0.3 → 0.7), and `panda-tool`,
+/// `ur5-tool` from `dir` (with k_max = 0.5: the prior that the tool changes the Jacobian by
+/// less than half).
 pub fn cases(paper: &Scenario, default: &Scenario, dir: &Path) -> Result<Vec<Case>, String> {
     use crate::paper_cases::{case_scenario, Reading, CASES};
     let mut out = Vec::new();
@@ -158,6 +196,11 @@ pub fn variant(case: &Case, mode: Mode, noise: usize) -> Scenario {
             sc.estimator = Some(EstimatorSpec {
                 // Forgets within about a second, so that a change of tool is followed.
                 forgetting: 0.995,
+                // An unknown tool: learn its offset.
+                kind: match truth {
+                    Truth::Tool(_) => EstimatorKind::Tool,
+                    Truth::Scalar { .. } => EstimatorKind::Scalar,
+                },
                 ..EstimatorSpec::default()
             })
         }
@@ -190,10 +233,11 @@ pub struct Run {
     pub loop_gain: Option<f64>,
     /// The acceleration loop's lag (1 − g)/g, samples.
     pub lag: Option<f64>,
-    /// When the estimate came within 0.01 of the true k for good, s after the start (or after
-    /// the change of k, where there is one); None: it did not, or there is no estimate.
+    /// When the estimate came within 0.01 of the true k (1 mm of the true tool) for good, s
+    /// after the start (or after the change of k, where there is one); None: it did not, or
+    /// there is no estimate.
     pub converged_in: Option<f64>,
-    /// |k̂ − k| at the end.
+    /// |k̂ − k| (|p̂ − p|, m, for a tool) at the end.
     pub error: Option<f64>,
     /// k̂ at the end.
     pub k_hat: Option<f64>,
@@ -221,17 +265,18 @@ pub fn run(case: &Case, idx: usize, mode: Mode, noise: usize) -> Result<(Run, Tr
     let mut last_off: Option<f64> = None;
     let mut seen_after = false;
     let mut tick = 0u64;
+    let mut end_error = None;
     let (status, safety) = simulate_each(&sc, &mut |r| {
         acc.push(r);
         if let Some(e) = &r.estimate {
-            let k = truth.k_at(r.t);
             if tick % 5 == 0 {
-                trace.push((r.t, k, *e));
+                trace.push((r.t, truth.k_at(r.t), *e));
             }
-            if let Some(k) = k {
+            if let Some((err, within)) = truth.error(e, r.t) {
+                end_error = Some((err, within));
                 if r.t >= from {
                     seen_after = true;
-                    if (e.k_hat - k).abs().is_nan() || (e.k_hat - k).abs() > 0.01 {
+                    if err.is_nan() || err > within {
                         last_off = Some(r.t);
                     }
                 }
@@ -259,8 +304,9 @@ pub fn run(case: &Case, idx: usize, mode: Mode, noise: usize) -> Result<(Run, Tr
         _ => None,
     };
     let est = summary.estimate.filter(|_| mode == Mode::Adaptive);
-    let converged_in = match (est, seen_after) {
-        (Some(e), true) if (e.last.k_hat - k_end.unwrap_or(f64::NAN)).abs() <= 0.01 => {
+    let end_error = end_error.filter(|_| est.is_some());
+    let converged_in = match (end_error, seen_after) {
+        (Some((err, within)), true) if err <= within => {
             Some(last_off.map_or(0.0, |t| t + sc.dt()) - from)
         }
         _ => None,
@@ -273,7 +319,7 @@ pub fn run(case: &Case, idx: usize, mode: Mode, noise: usize) -> Result<(Run, Tr
             loop_gain,
             lag: loop_gain.map(|g| (1.0 - g) / g),
             converged_in,
-            error: est.and_then(|e| k_end.map(|k| (e.last.k_hat - k).abs())),
+            error: end_error.map(|e| e.0),
             k_hat: est.map(|e| e.last.k_hat),
             summary,
         },
@@ -337,9 +383,9 @@ pub fn markdown(cases: &[Case], runs: &[Run]) -> String {
                 lag(a),
                 lag(o),
                 opt(a.converged_in, |t| format!("{t:.3} s")),
-                match (a.error, a.k_hat) {
-                    (Some(e), _) => format!("{e:.1e}"),
-                    (None, Some(k)) => format!("— (k̂ = {k:.3})"),
+                match (a.error, &c.scenario.jacobian_error) {
+                    (Some(e), JacobianErrorSpec::Scalar { .. }) => format!("{e:.1e}"),
+                    (Some(e), _) => format!("{e:.1e} m (tool)"),
                     _ => "—".into(),
                 },
             );

@@ -103,7 +103,12 @@ fn vector<T: Real, const L: usize>(b: &mut Bytes) -> SVector<T, L> {
 
 /// Steps one controller and the safety layer over [`STEPS`] samples of one input and checks
 /// every invariant; returns the union of the flags.
-fn steps_and_check<T: Real, A: SerialArm<T, N, D> + Copy, const N: usize, const D: usize>(
+fn steps_and_check<
+    T: Real,
+    A: SerialArm<T, N, D> + armloop_shared::ToolKinematics<T, N, D> + Copy,
+    const N: usize,
+    const D: usize,
+>(
     b: &mut Bytes,
     arm: A,
 ) -> Flags {

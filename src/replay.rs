@@ -376,8 +376,14 @@ fn replay_record(buf: &mut ryu::Buffer, t: &ReplayTick) -> Vec<String> {
             .map_or(String::new(), |r| r.flags.to_string()),
     );
     match t.replayed.as_ref().and_then(|r| r.estimate) {
-        Some(e) => rec.extend([e.k_hat, e.k_lo, e.k_hi, e.lambda].map(&mut f)),
-        None => rec.extend((0..4).map(|_| String::new())),
+        Some(e) => {
+            rec.extend([e.k_hat, e.k_lo, e.k_hi, e.lambda].map(&mut f));
+            match e.tool {
+                Some(p) => rec.extend(p.map(&mut f)),
+                None => rec.extend((0..3).map(|_| String::new())),
+            }
+        }
+        None => rec.extend((0..7).map(|_| String::new())),
     }
     rec
 }

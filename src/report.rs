@@ -68,7 +68,8 @@ pub struct Row {
     pub estimate: Option<EstimateRow>,
 }
 
-/// The estimator's report in a log row (`k_hat, k_lo, k_hi, lambda`).
+/// The estimator's report in a log row (`k_hat, k_lo, k_hi, lambda, tool_x, tool_y,
+/// tool_z`).
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct EstimateRow {
     /// k̂.
@@ -79,6 +80,8 @@ pub struct EstimateRow {
     pub k_hi: f64,
     /// The λ the paper law used in this step.
     pub lambda: f64,
+    /// The tool estimate p̂ (tip frame), m, where there is a tool estimator.
+    pub tool: Option<[f64; 3]>,
 }
 
 impl EstimateRow {
@@ -91,6 +94,7 @@ impl EstimateRow {
             k_lo: r.k_interval[0].to_f64(),
             k_hi: r.k_interval[1].to_f64(),
             lambda: r.lambda.to_f64(),
+            tool: r.tool.map(|t| t.offset.map(|x| x.to_f64())),
         }
     }
 }
@@ -710,8 +714,12 @@ impl CsvLog {
                 for x in [e.k_hat, e.k_lo, e.k_hi, e.lambda] {
                     rec.push(float_text(buf, x));
                 }
+                match e.tool {
+                    Some(p) => rec.extend(p.map(|x| float_text(buf, x))),
+                    None => rec.extend((0..3).map(|_| String::new())),
+                }
             }
-            None => rec.extend((0..4).map(|_| String::new())),
+            None => rec.extend((0..7).map(|_| String::new())),
         }
         self.w.write_record(&*rec)?;
         Ok(())
@@ -750,7 +758,9 @@ pub fn log_header(n: usize, d: usize) -> Vec<String> {
 }
 
 /// The estimator's columns at the end of `log.csv` (empty without one).
-pub const ESTIMATE_COLUMNS: [&str; 4] = ["k_hat", "k_lo", "k_hi", "lambda"];
+pub const ESTIMATE_COLUMNS: [&str; 7] = [
+    "k_hat", "k_lo", "k_hi", "lambda", "tool_x", "tool_y", "tool_z",
+];
 
 /// A `log.csv` read back row by row (constant memory), exactly as it was written: every
 /// float parses to the bits that ran.
@@ -909,11 +919,20 @@ impl<R: std::io::Read> LogReader<R> {
             None
         } else {
             let v: Vec<f64> = (est_at..est_at + 4).map(float).collect::<Result<_, _>>()?;
+            let tool = if (est_at + 4..est_at + 7).all(|i| r.get(i) == Some("")) {
+                None
+            } else {
+                let p: Vec<f64> = (est_at + 4..est_at + 7)
+                    .map(float)
+                    .collect::<Result<_, _>>()?;
+                Some([p[0], p[1], p[2]])
+            };
             Some(EstimateRow {
                 k_hat: v[0],
                 k_lo: v[1],
                 k_hi: v[2],
                 lambda: v[3],
+                tool,
             })
         };
         Ok(Row {

@@ -171,7 +171,7 @@ impl Default for SafetySpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSpec {
-    /// `scalar` (the only kind so far).
+    /// `scalar`, or `tool` (an unknown tool offset, and the scalar estimate of what is left).
     pub kind: EstimatorKind,
     /// Forgetting factor μ in (0, 1].
     pub forgetting: f64,
@@ -189,6 +189,39 @@ pub struct EstimatorSpec {
     pub target_g: f64,
     /// The band's cap c in [0.5, 1): g ≤ 2c whatever the estimate.
     pub cap: f64,
+    /// `kind = "tool"`: the tool estimator's settings (`[estimator.tool]`; absent: defaults).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool: Option<ToolEstimateSpec>,
+}
+
+/// The tool estimator's settings (`[estimator.tool]`); its forgetting factor is the
+/// estimator's.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ToolEstimateSpec {
+    /// Excitation threshold on |Φ|², 1/s².
+    pub excitation: f64,
+    /// Initial gain P₀ > 0.
+    pub p0: f64,
+    /// The largest tool offset believed, m.
+    pub max_offset: f64,
+    /// Standard error of each informed axis below which it is converged, m.
+    pub tolerance: f64,
+    /// Updates before it may count as converged.
+    pub min_updates: u32,
+}
+
+impl Default for ToolEstimateSpec {
+    fn default() -> Self {
+        let c = armloop_controller::estimate::ToolRlsConfig::<f64>::new();
+        Self {
+            excitation: c.excitation,
+            p0: c.p0,
+            max_offset: c.max_offset,
+            tolerance: c.tolerance,
+            min_updates: c.min_updates,
+        }
+    }
 }
 
 impl Default for EstimatorSpec {
@@ -204,6 +237,7 @@ impl Default for EstimatorSpec {
             tolerance: c.tolerance,
             target_g: 1.0,
             cap: 0.9,
+            tool: None,
         }
     }
 }
@@ -215,6 +249,9 @@ pub enum EstimatorKind {
     /// Recursive least squares on the scalar error k.
     #[default]
     Scalar,
+    /// Recursive least squares on an unknown tool offset (needs `jacobian_error.kind =
+    /// "parametric"`), and on the scalar error left.
+    Tool,
 }
 
 /// Faults that `sim` injects between the controller and the plant, each a window

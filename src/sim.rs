@@ -8,7 +8,7 @@ use armloop_controller::{
     Command, Controller, ControllerState, Flags, Reference, Resume, ResumeState, Trajectory,
 };
 use armloop_plant::{run_each, Plant, Status, TickOutput};
-use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
+use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm, ToolKinematics};
 
 /// The controller of a scenario, in its configured precision, with its reference clock and
 /// state.
@@ -24,7 +24,7 @@ pub struct ScenarioController<T: Real, A, const N: usize, const D: usize> {
     last_reference: Option<Reference<T, D>>,
 }
 
-impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize>
+impl<T: Real, A: SerialArm<T, N, D> + ToolKinematics<T, N, D>, const N: usize, const D: usize>
     ScenarioController<T, A, N, D>
 {
     /// Builds it from a controller, the scenario's reference and its clock.

@@ -94,6 +94,27 @@ fn panda_control_path_does_not_allocate() {
 }
 
 #[test]
+fn the_tool_estimator_on_the_panda_does_not_allocate() {
+    // 10⁴ closed-loop ticks of the Panda with the tool estimator: the regressor, the 3 × 3
+    // RLS, and once converged the model with the tool, every step.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("scenarios/panda-tool.toml"))
+        .unwrap()
+        .replace("../robots/", &format!("{}/robots/", root.display()))
+        .replace("literal = true", "k_max = 0.5");
+    for precision in ["f64", "f32"] {
+        let mut sc = Scenario::parse(&format!("{text}\n[estimator]\nkind = \"tool\"\n")).unwrap();
+        sc.duration = 11.0;
+        sc.controller.precision = if precision == "f64" {
+            Precision::F64
+        } else {
+            Precision::F32
+        };
+        steps_without_allocating(sc, "panda tool estimator");
+    }
+}
+
+#[test]
 fn the_pool_serves_small_allocations_and_takes_them_back() {
     use armloop_rt::alloc_count::{pool_allocations, use_pool};
     let (heap0, pool0) = (allocations(), pool_allocations());

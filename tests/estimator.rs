@@ -238,7 +238,23 @@ fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_na
                 "{}: adaptive {a} worse than fixed {f}",
                 c.name
             );
-            let scalar = adaptive.error.is_some();
+            let scalar = matches!(
+                c.scenario.jacobian_error,
+                armloop::scenario::JacobianErrorSpec::Scalar { .. }
+            );
+            if !scalar && ni == 0 {
+                // The tool: found to 1e-6 m within 0.5 s, and the naive law with it tracks
+                // ten times better.
+                assert!(adaptive.error.unwrap() < 1e-6, "{:?}", adaptive.error);
+                assert!(
+                    adaptive.converged_in.unwrap() < 0.5,
+                    "{:?}",
+                    adaptive.converged_in
+                );
+                let naive = rms(Mode::Naive).summary.norm.rms_last_second;
+                let learned = rms(Mode::NaiveLearned).summary.norm.rms_last_second;
+                assert!(learned < naive * 0.1, "{}: {learned} vs {naive}", c.name);
+            }
             if scalar {
                 // Every scalar case here has k ≤ 0.8 < k_max = 0.9: strictly better, and the
                 // acceleration loop's lag shorter.
@@ -254,5 +270,87 @@ fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_na
                 assert!(learned < naive * 0.2, "{}: {learned} vs {naive}", c.name);
             }
         }
+    }
+}
+
+#[test]
+fn an_unknown_tool_is_learned_on_the_panda_and_the_ur5() {
+    use armloop::scenario::LawKind;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    for (file, truth) in [
+        ("panda-tool.toml", [0.0, 0.0, 0.1]),
+        ("ur5-tool.toml", [0.1, 0.0, 0.0]),
+    ] {
+        for law in [LawKind::Paper, LawKind::Naive] {
+            let text = std::fs::read_to_string(root.join(file))
+                .unwrap()
+                .replace("literal = true", "k_max = 0.5");
+            let mut sc = Scenario::parse_in(
+                &format!("{text}\n[estimator]\nkind = \"tool\"\nforgetting = 0.995\n"),
+                &root,
+            )
+            .unwrap();
+            sc.duration = 2.0;
+            sc.controller.law = law;
+            let log = armloop::sim::simulate(&sc).unwrap();
+            let s = summarize("t", &log);
+            assert!(s.ok, "{file} {law:?}: {}", s.status);
+            let p = s.estimate.unwrap().last.tool.unwrap();
+            let err = p
+                .iter()
+                .zip(truth)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-6, "{file} {law:?}: {p:?}");
+            // Once converged, every step's Ĵ carries the tool.
+            let first = log
+                .rows
+                .iter()
+                .position(|r| Flags(r.flags).contains(Flags::TOOL))
+                .unwrap();
+            assert!(first < 500, "{file}: the tool entered Ĵ at tick {first}");
+            assert!(log.rows[first..]
+                .iter()
+                .all(|r| Flags(r.flags).contains(Flags::TOOL)));
+        }
+    }
+}
+
+#[test]
+fn a_tool_estimator_needs_a_kinematics_model_and_good_settings() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let panda = std::fs::read_to_string(root.join("panda-tool.toml")).unwrap();
+    let default = std::fs::read_to_string(root.join("default.toml")).unwrap();
+    for (base, extra, field) in [
+        (&default, "[estimator]\nkind = \"tool\"\n", "estimator.kind"),
+        (
+            &panda,
+            "[estimator]\nkind = \"scalar\"\n[estimator.tool]\n",
+            "estimator.tool",
+        ),
+        (
+            &panda,
+            "[estimator]\nkind = \"tool\"\n[estimator.tool]\nmax_offset = 0.0\n",
+            "estimator.tool.max_offset",
+        ),
+        (
+            &panda,
+            "[estimator]\nkind = \"tool\"\n[estimator.tool]\ntolerance = -1.0\n",
+            "estimator.tool.tolerance",
+        ),
+        (
+            &panda,
+            "[estimator]\nkind = \"tool\"\n[estimator.tool]\nexcitation = nan\n",
+            "estimator.tool.excitation",
+        ),
+        (
+            &panda,
+            "[estimator]\nkind = \"tool\"\n[estimator.tool]\nsize = 1.0\n",
+            "estimator",
+        ),
+    ] {
+        let e = Scenario::parse_in(&format!("{base}\n{extra}"), &root).unwrap_err();
+        assert!(e.field.starts_with(field), "{extra}: {e}");
+        assert_eq!(e.to_string().lines().count(), 1, "{e}");
     }
 }

@@ -4,7 +4,7 @@ use crate::{
     ConfigError, ControlLaw, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput, PaperLaw,
     Reference, StepError,
 };
-use armloop_shared::{Kinematics, Measurement, Real, SVector, SerialArm};
+use armloop_shared::{Measurement, Real, SVector, SerialArm, ToolKinematics};
 
 /// One step's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,6 +145,14 @@ impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D,
         if let Law::Paper(p) = self.law {
             PaperLaw::with_relaxation(p.relaxation)?;
         }
+        let tool = self.estimator.as_ref().is_some_and(|e| e.tool.is_some());
+        if tool && !matches!(self.jacobian, JacobianModel::Parametric(_)) {
+            return Err(ConfigError {
+                field: "estimator.kind",
+                reason: "a tool estimate needs the controller's own kinematics model \
+                         (jacobian_error.kind = \"parametric\")",
+            });
+        }
         if let Some(limit) = &self.torque_limit {
             if !limit.iter().all(|l| l.is_finite() && *l > T::zero()) {
                 return Err(ConfigError {
@@ -170,7 +178,7 @@ pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
 impl<T: Real, A, K, const N: usize, const D: usize> Controller<T, A, N, D, K>
 where
     A: SerialArm<T, N, D>,
-    K: Kinematics<T, N, D>,
+    K: ToolKinematics<T, N, D>,
 {
     /// Validates `config` (see [`ControllerConfig::validate`]).
     pub fn try_new(config: ControllerConfig<T, A, N, D, K>) -> Result<Self, ConfigError> {
@@ -228,11 +236,23 @@ where
         let terms = self.config.model.terms(&m.q, &m.qd);
         let (mut j_hat, mut jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
         let mut adapted = false;
+        let mut tool = false;
         let mut relaxation = None;
         if let Some(e) = &self.config.estimator {
-            // The sample: the sensor's Ẋ against the model's Ĵ q̇.
-            let jq = j_hat * m.qd;
+            // The sample: the sensor's Ẋ against the model's Ĵ q̇ (with the tool estimate).
+            let mut jq = j_hat * m.qd;
             let s = state.estimate.get_or_insert_with(|| e.state());
+            if let JacobianModel::Parametric(k) = &self.config.jacobian {
+                let phi = k.tool_regressor(&m.q, &m.qd);
+                if let Some((p, converged)) = e.observe_tool(s, &phi, &(m.xd - jq)) {
+                    jq += phi * p;
+                    if converged {
+                        let with = k.with_tool(&p).kinematics(&m.q, &m.qd);
+                        (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
+                        tool = true;
+                    }
+                }
+            }
             let a = e.observe(s, &m.xd, &jq);
             adapted = a.mode == Relaxation::Adaptive;
             match self.config.law {
@@ -268,6 +288,9 @@ where
         }
         if adapted {
             flags.insert(Flags::ADAPTED);
+        }
+        if tool {
+            flags.insert(Flags::TOOL);
         }
         Command {
             tau,

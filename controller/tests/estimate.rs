@@ -275,3 +275,174 @@ fn the_loop_gain_stays_in_0_2_under_adversarial_estimates() {
     let (l, _) = a.lambda(0.8, &c);
     assert!((l - a.ceiling()).abs() < 1e-15 && (l / 0.2 - 0.9f64).abs() < 1e-12);
 }
+
+mod tool {
+    //! The tool estimator: the 2-link arm with a forearm extension, and a turning tip frame.
+    use super::Noise;
+    use armloop_controller::estimate::{ToolRls, ToolRlsConfig, ToolRlsState};
+    use armloop_shared::{Kinematics, Real, SMatrix, SVector, ToolKinematics, TwoLink};
+
+    /// The paper's arm with a tool 0.3 m beyond its 5 m forearm that its model lacks: each
+    /// sample's (Φ, Ẋ − Ĵ q̇), Ẋ with noise σ.
+    fn samples(
+        ticks: usize,
+        sigma: f64,
+        moving: bool,
+    ) -> Vec<(SMatrix<f64, 2, 3>, SVector<f64, 2>)> {
+        let model = TwoLink::<f64>::paper();
+        let plant = model.with_tool(&SVector::<f64, 3>::new(0.3, 0.0, 0.0));
+        let mut noise = Noise(11);
+        (0..ticks)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let a = if moving { 0.3 } else { 0.0 };
+                let (w1, w2) = (3.1, 4.4);
+                let q = SVector::<f64, 2>::new(0.3 + a * (w1 * t).sin(), 1.2 + a * (w2 * t).sin());
+                let qd = SVector::<f64, 2>::new(a * w1 * (w1 * t).cos(), a * w2 * (w2 * t).cos());
+                let xd = plant.jacobian(&q) * qd
+                    + SVector::<f64, 2>::new(noise.next(), noise.next()) * sigma;
+                (model.tool_regressor(&q, &qd), xd - model.jacobian(&q) * qd)
+            })
+            .collect()
+    }
+
+    fn run<T: Real>(
+        rls: &ToolRls<T>,
+        data: &[(SMatrix<f64, 2, 3>, SVector<f64, 2>)],
+        mut each: impl FnMut(usize, &ToolRlsState<T>),
+    ) -> ToolRlsState<T> {
+        let mut s = ToolRlsState::new(rls);
+        for (i, (phi, miss)) in data.iter().enumerate() {
+            rls.update(&mut s, &phi.map(T::lit), &miss.map(T::lit));
+            each(i, &s);
+        }
+        s
+    }
+
+    #[test]
+    fn the_offset_converges_on_an_exciting_motion() {
+        let rls = ToolRls::try_new(ToolRlsConfig::<f64>::new()).unwrap();
+        // Without noise: to 1e-6 m (the prior's pull); with 1 mm/s: to 1 mm in under 0.5 s,
+        // the truth within three standard errors at the end.
+        for (sigma, bound) in [(0.0, 1e-6f64), (1e-3, 1e-3)] {
+            let data = samples(3000, sigma, true);
+            let mut at = None;
+            let s = run(&rls, &data, |i, s| {
+                if at.is_none() && (s.offset[0] - 0.3).abs() < bound.max(1e-3) {
+                    at = Some(i);
+                }
+            });
+            let c = rls.confidence(&s);
+            let err = (s.offset[0] - 0.3).abs();
+            assert!(err < bound, "σ = {sigma}: {:?}", s.offset);
+            assert!(at.unwrap() < 500, "σ = {sigma}: within 1 mm at tick {at:?}");
+            assert!(c.converged && c.informed == [true, false, false], "{c:?}");
+            assert!(
+                err <= 3.0 * c.se[0] + 1e-12,
+                "σ = {sigma}: {err} vs se {:?}",
+                c.se
+            );
+            // The axes the 2-link model cannot carry stay at the prior.
+            assert_eq!((s.offset[1], s.offset[2]), (0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn the_offset_does_not_move_at_rest_and_refuses_bad_samples() {
+        let rls = ToolRls::try_new(ToolRlsConfig::<f64>::new()).unwrap();
+        let s = run(&rls, &samples(2000, 1e-2, false), |_, _| {});
+        assert_eq!((s.updates, s.refused), (0, 2000));
+        assert_eq!(s.offset, SVector::<f64, 3>::zeros());
+        assert!(!rls.confidence(&s).converged);
+        let mut s = ToolRlsState::new(&rls);
+        let phi = SMatrix::<f64, 2, 3>::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        assert!(!rls.update(&mut s, &phi, &SVector::<f64, 2>::new(f64::NAN, 0.0)));
+        assert!(!rls.update(&mut s, &(phi * f64::INFINITY), &SVector::<f64, 2>::zeros()));
+        // A wild sample cannot throw the estimate past its bound.
+        assert!(rls.update(&mut s, &phi, &SVector::<f64, 2>::new(1e9, -1e9)));
+        assert!(s.offset.norm() <= 0.5 + 1e-12, "{:?}", s.offset);
+        assert!(s.gain.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn a_turning_tip_frame_recovers_a_3d_offset() {
+        // Φ = [ω]× R on a tip that turns about changing axes: all three axes informed.
+        let rls = ToolRls::try_new(ToolRlsConfig::<f64>::new()).unwrap();
+        let mut s = ToolRlsState::new(&rls);
+        let p = SVector::<f64, 3>::new(0.05, -0.02, 0.12);
+        let mut noise = Noise(5);
+        for i in 0..2000 {
+            let t = i as f64 * 1e-3;
+            let w = SVector::<f64, 3>::new((2.0 * t).sin(), (3.0 * t).cos(), 0.7 * (t).sin());
+            let r = nalgebra::Rotation3::from_euler_angles(t, 0.5 * t, -0.3 * t).into_inner();
+            let phi: SMatrix<f64, 3, 3> = w.cross_matrix() * r;
+            let y = phi * p + SVector::<f64, 3>::from_fn(|_, _| noise.next() * 1e-4);
+            rls.update(&mut s, &phi, &y);
+        }
+        let c = rls.confidence(&s);
+        assert!((s.offset - p).amax() < 1e-4, "{:?}", s.offset);
+        assert!(c.converged && c.informed == [true; 3], "{c:?}");
+    }
+
+    #[test]
+    fn f32_agrees_with_f64() {
+        let data = samples(3000, 1e-3, true);
+        let a = run(
+            &ToolRls::try_new(ToolRlsConfig::<f64>::new()).unwrap(),
+            &data,
+            |_, _| {},
+        );
+        let b = run(
+            &ToolRls::try_new(ToolRlsConfig::<f32>::new()).unwrap(),
+            &data,
+            |_, _| {},
+        );
+        let d = (a.offset[0] - f64::from(b.offset[0])).abs();
+        println!("tool offset, f32 against f64: {d:.2e} m");
+        assert!(d < 1e-4, "{d}");
+    }
+
+    #[test]
+    fn bad_settings_name_their_field() {
+        let base = ToolRlsConfig::<f64>::new();
+        for (c, field) in [
+            (
+                ToolRlsConfig {
+                    forgetting: 0.0,
+                    ..base
+                },
+                "estimator.forgetting",
+            ),
+            (
+                ToolRlsConfig {
+                    excitation: 0.0,
+                    ..base
+                },
+                "estimator.tool.excitation",
+            ),
+            (
+                ToolRlsConfig {
+                    p0: f64::NAN,
+                    ..base
+                },
+                "estimator.tool.p0",
+            ),
+            (
+                ToolRlsConfig {
+                    max_offset: -1.0,
+                    ..base
+                },
+                "estimator.tool.max_offset",
+            ),
+            (
+                ToolRlsConfig {
+                    tolerance: 0.0,
+                    ..base
+                },
+                "estimator.tool.tolerance",
+            ),
+        ] {
+            assert_eq!(ToolRls::try_new(c).unwrap_err().field, field);
+        }
+    }
+}

@@ -5,22 +5,32 @@
 //!   confidence.
 //! - [`relaxation`]: λ = (1 − k̂) g* inside a band that keeps the loop gain in (0, 2) whatever
 //!   the estimate, with the conservative λ₀ = 1 − k_max as the fallback.
+//! - [`tool`]: recursive least squares on an unknown tool offset, which enters the tip's
+//!   velocity linearly; once converged the controller's Ĵ is its model's with the tool.
 pub mod relaxation;
 pub mod scalar;
+pub mod tool;
 
 pub use relaxation::{AdaptiveRelaxation, Relaxation};
 pub use scalar::{Confidence, ScalarRls, ScalarRlsConfig, ScalarRlsState};
+pub use tool::{ToolConfidence, ToolRls, ToolRlsConfig, ToolRlsState};
 
 use crate::ConfigError;
-use armloop_shared::{Real, SVector};
+use armloop_shared::{Real, SMatrix, SVector};
 
-/// What the controller learns online: the scalar estimate and the relaxation that follows it.
+/// What the controller learns online: the scalar estimate and the relaxation that follows it,
+/// and optionally an unknown tool.
+///
+/// With a tool estimator the scalar one measures what is left: its sample is Ẋ against the
+/// model's prediction with the tool estimate, Ĵ q̇ + Φ p̂.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimator<T: Real> {
     /// The estimator of k.
     pub rls: ScalarRls<T>,
     /// λ from it (the paper law).
     pub relaxation: AdaptiveRelaxation<T>,
+    /// The estimator of an unknown tool offset (None: none).
+    pub tool: Option<ToolRls<T>>,
 }
 
 /// The estimator's state and what it last decided.
@@ -32,6 +42,19 @@ pub struct EstimatorState<T: Real> {
     pub lambda: T,
     /// Which rule gave it.
     pub mode: Relaxation,
+    /// The tool estimate, where there is a tool estimator.
+    pub tool: Option<ToolRlsState<T>>,
+}
+
+/// The tool estimate as reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolReport<T: Real> {
+    /// p̂, m, in the tip frame.
+    pub offset: [T; 3],
+    /// Its standard errors, m.
+    pub se: [T; 3],
+    /// Whether it has converged (the controller's Ĵ then carries it).
+    pub converged: bool,
 }
 
 /// What the estimator reports after a step: the estimate, its interval and the λ it chose.
@@ -49,6 +72,8 @@ pub struct EstimateReport<T: Real> {
     pub mode: Relaxation,
     /// Samples it learned from.
     pub updates: u64,
+    /// The tool estimate, where there is a tool estimator.
+    pub tool: Option<ToolReport<T>>,
 }
 
 /// One step's use of the estimate.
@@ -69,7 +94,19 @@ impl<T: Real> Estimator<T> {
         rls: ScalarRls<T>,
         relaxation: AdaptiveRelaxation<T>,
     ) -> Result<Self, ConfigError> {
-        Ok(Self { rls, relaxation })
+        Ok(Self {
+            rls,
+            relaxation,
+            tool: None,
+        })
+    }
+
+    /// The same, with a tool estimator.
+    pub fn with_tool(self, tool: ToolRls<T>) -> Self {
+        Self {
+            tool: Some(tool),
+            ..self
+        }
     }
 
     /// The state before the first sample: the prior, λ₀.
@@ -78,7 +115,23 @@ impl<T: Real> Estimator<T> {
             rls: ScalarRlsState::new(&self.rls),
             lambda: self.relaxation.fallback(),
             mode: Relaxation::Fallback,
+            tool: self.tool.as_ref().map(ToolRlsState::new),
         }
+    }
+
+    /// Takes one sample of the tool: Φ(q, q̇) and what the model missed, Ẋ − Ĵ q̇. Returns
+    /// p̂ (the prediction Ĵ q̇ + Φ p̂ is the scalar estimator's sample) and whether it has
+    /// converged; None without a tool estimator.
+    #[inline]
+    pub fn observe_tool<const D: usize>(
+        &self,
+        s: &mut EstimatorState<T>,
+        phi: &SMatrix<T, D, 3>,
+        miss: &SVector<T, D>,
+    ) -> Option<(SVector<T, 3>, bool)> {
+        let (tool, ts) = (self.tool.as_ref()?, s.tool.as_mut()?);
+        tool.update(ts, phi, miss);
+        Some((ts.offset, tool.confidence(ts).converged))
     }
 
     /// The estimate in `s`, its confidence and the last λ.
@@ -111,6 +164,14 @@ impl<T: Real> Estimator<T> {
             lambda: s.lambda,
             mode: s.mode,
             updates: s.rls.updates,
+            tool: self.tool.as_ref().zip(s.tool.as_ref()).map(|(t, ts)| {
+                let c = t.confidence(ts);
+                ToolReport {
+                    offset: [ts.offset[0], ts.offset[1], ts.offset[2]],
+                    se: c.se,
+                    converged: c.converged,
+                }
+            }),
         }
     }
 
