@@ -552,7 +552,8 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
 pub fn estimator<T: Real>(sc: &Scenario) -> Result<Option<Estimator<T>>, ScenarioError> {
     use crate::scenario::EstimatorKind;
     use armloop_controller::estimate::{
-        AdaptiveRelaxation, ScalarRls, ScalarRlsConfig, ToolRls, ToolRlsConfig,
+        AdaptiveRelaxation, Broyden, BroydenConfig, ScalarRls, ScalarRlsConfig, ToolRls,
+        ToolRlsConfig,
     };
     let Some(e) = &sc.estimator else {
         return Ok(None);
@@ -574,12 +575,27 @@ pub fn estimator<T: Real>(sc: &Scenario) -> Result<Option<Estimator<T>>, Scenari
     )
     .map_err(|x| config_error(x, p))?;
     let estimator = Estimator::try_new(rls, relaxation).map_err(|x| config_error(x, p))?;
+    if e.tool.is_some() && e.kind != EstimatorKind::Tool {
+        return Err(err("estimator.tool", "only with kind = \"tool\""));
+    }
+    if e.broyden.is_some() && e.kind != EstimatorKind::Broyden {
+        return Err(err("estimator.broyden", "only with kind = \"broyden\""));
+    }
     match (e.kind, &e.tool) {
-        (EstimatorKind::Scalar, Some(_)) => Err(err(
-            "estimator.tool",
-            "only with kind = \"tool\"".to_string(),
-        )),
-        (EstimatorKind::Scalar, None) => Ok(Some(estimator)),
+        (EstimatorKind::Scalar, _) => Ok(Some(estimator)),
+        (EstimatorKind::Broyden, _) => {
+            let b = e.broyden.unwrap_or_default();
+            let broyden = Broyden::try_new(BroydenConfig {
+                forgetting: T::lit(e.forgetting),
+                excitation: T::lit(b.excitation),
+                p0: T::lit(b.p0),
+                max_correction: T::lit(b.max_correction),
+                min_updates: b.min_updates,
+                tolerance: T::lit(b.tolerance),
+            })
+            .map_err(|x| config_error(x, p))?;
+            Ok(Some(estimator.with_broyden(broyden)))
+        }
         (EstimatorKind::Tool, t) => {
             let t = t.unwrap_or_default();
             let tool = ToolRls::try_new(ToolRlsConfig {

@@ -32,14 +32,18 @@ pub enum Mode {
     Oracle,
     /// The `naive` law (computed torque with Ĵ), no estimator.
     Naive,
-    /// The `naive` law with Ĵ corrected by the estimate (θ̂ Ĵ): what learning alone buys.
+    /// The `naive` law with Ĵ corrected by the estimate (θ̂ Ĵ for a scalar error, the learned
+    /// tool for a tool): what learning alone buys.
     NaiveLearned,
+    /// The `naive` law with Broyden's Ĵ, (I + C) Ĵ: learning without the error's structure.
+    NaiveBroyden,
 }
 
 /// The modes, in the table's order.
-pub const MODES: [Mode; 5] = [
+pub const MODES: [Mode; 6] = [
     Mode::Naive,
     Mode::NaiveLearned,
+    Mode::NaiveBroyden,
     Mode::Fixed,
     Mode::Adaptive,
     Mode::Oracle,
@@ -189,17 +193,18 @@ pub fn variant(case: &Case, mode: Mode, noise: usize) -> Scenario {
     match mode {
         Mode::Fixed => {}
         Mode::Naive => sc.controller.law = LawKind::Naive,
-        Mode::NaiveLearned | Mode::Adaptive => {
-            if mode == Mode::NaiveLearned {
+        Mode::NaiveLearned | Mode::NaiveBroyden | Mode::Adaptive => {
+            if mode != Mode::Adaptive {
                 sc.controller.law = LawKind::Naive;
             }
             sc.estimator = Some(EstimatorSpec {
                 // Forgets within about a second, so that a change of tool is followed.
                 forgetting: 0.995,
                 // An unknown tool: learn its offset.
-                kind: match truth {
-                    Truth::Tool(_) => EstimatorKind::Tool,
-                    Truth::Scalar { .. } => EstimatorKind::Scalar,
+                kind: match (mode, truth) {
+                    (Mode::NaiveBroyden, _) => EstimatorKind::Broyden,
+                    (_, Truth::Tool(_)) => EstimatorKind::Tool,
+                    (_, Truth::Scalar { .. }) => EstimatorKind::Scalar,
                 },
                 ..EstimatorSpec::default()
             })
@@ -291,7 +296,7 @@ pub fn run(case: &Case, idx: usize, mode: Mode, noise: usize) -> Result<(Run, Tr
     let lambda = match (mode, &summary.estimate) {
         (Mode::Adaptive, Some(e)) => Some(e.lambda_last_second),
         (Mode::Adaptive, None) => None,
-        (Mode::Naive | Mode::NaiveLearned, _) => None,
+        (Mode::Naive | Mode::NaiveLearned | Mode::NaiveBroyden, _) => None,
         _ if sc.controller.law == LawKind::Exact => None,
         _ => Some(match sc.after_change() {
             Some((_, after)) => after.relaxation(),
@@ -345,10 +350,10 @@ pub fn markdown(cases: &[Case], runs: &[Run]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| case | noise | RMS last 1 s, m: naive | naive, learned Ĵ | paper, fixed λ | \
-         adaptive λ | oracle | 2 % settling, s: fixed / adaptive / oracle | lag, samples: \
-         fixed / adaptive / oracle | estimate within 0.01 after | estimate error \\|k̂ − k\\| \
-         |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        "| case | noise | RMS last 1 s, m: naive | naive, learned Ĵ | naive, Broyden Ĵ | \
+         paper, fixed λ | adaptive λ | oracle | 2 % settling, s: fixed / adaptive / oracle | \
+         lag, samples: fixed / adaptive / oracle | estimate within 0.01 (1 mm) after | \
+         estimate error |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for (ci, c) in cases.iter().enumerate() {
         for (ni, (noise, _)) in NOISE.iter().enumerate() {
@@ -356,9 +361,10 @@ pub fn markdown(cases: &[Case], runs: &[Run]) -> String {
                 runs.iter()
                     .find(|r| r.case == ci && r.noise == ni && r.mode == m)
             };
-            let (Some(nv), Some(nl), Some(f), Some(a), Some(o)) = (
+            let (Some(nv), Some(nl), Some(nb), Some(f), Some(a), Some(o)) = (
                 get(Mode::Naive),
                 get(Mode::NaiveLearned),
+                get(Mode::NaiveBroyden),
                 get(Mode::Fixed),
                 get(Mode::Adaptive),
                 get(Mode::Oracle),
@@ -369,10 +375,11 @@ pub fn markdown(cases: &[Case], runs: &[Run]) -> String {
             let lag = |r: &Run| opt(r.lag, |l| format!("{l:.2}"));
             let _ = writeln!(
                 s,
-                "| {} | {noise} | {} | {} | {} | {} | {} | {} / {} / {} | {} / {} / {} | {} | {} |",
+                "| {} | {noise} | {} | {} | {} | {} | {} | {} | {} / {} / {} | {} / {} / {} | {} | {} |",
                 c.name,
                 rms(nv),
                 rms(nl),
+                rms(nb),
                 rms(f),
                 rms(a),
                 rms(o),

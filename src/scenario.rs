@@ -171,7 +171,8 @@ impl Default for SafetySpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct EstimatorSpec {
-    /// `scalar`, or `tool` (an unknown tool offset, and the scalar estimate of what is left).
+    /// `scalar`, `tool` (an unknown tool offset, and the scalar estimate of what is left) or
+    /// `broyden` (a rank-one update of the whole Ĵ, and the scalar estimate of what is left).
     pub kind: EstimatorKind,
     /// Forgetting factor μ in (0, 1].
     pub forgetting: f64,
@@ -192,6 +193,41 @@ pub struct EstimatorSpec {
     /// `kind = "tool"`: the tool estimator's settings (`[estimator.tool]`; absent: defaults).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tool: Option<ToolEstimateSpec>,
+    /// `kind = "broyden"`: the Broyden estimator's settings (`[estimator.broyden]`; absent:
+    /// defaults).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub broyden: Option<BroydenSpec>,
+}
+
+/// The Broyden estimator's settings (`[estimator.broyden]`); its forgetting factor is the
+/// estimator's.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BroydenSpec {
+    /// Excitation threshold on |Ĵ q̇|², (m/s)².
+    pub excitation: f64,
+    /// Initial gain P₀ > 0, (m/s)⁻².
+    pub p0: f64,
+    /// The largest entry of the task-space correction C (Ĵ_B = (I + C) Ĵ).
+    pub max_correction: f64,
+    /// Updates before it may count as converged.
+    pub min_updates: u32,
+    /// Standard error of the correction (a fraction of Ĵ) below which it is converged, in
+    /// (0, 1).
+    pub tolerance: f64,
+}
+
+impl Default for BroydenSpec {
+    fn default() -> Self {
+        let c = armloop_controller::estimate::BroydenConfig::<f64>::new();
+        Self {
+            excitation: c.excitation,
+            p0: c.p0,
+            max_correction: c.max_correction,
+            min_updates: c.min_updates,
+            tolerance: c.tolerance,
+        }
+    }
 }
 
 /// The tool estimator's settings (`[estimator.tool]`); its forgetting factor is the
@@ -238,6 +274,7 @@ impl Default for EstimatorSpec {
             target_g: 1.0,
             cap: 0.9,
             tool: None,
+            broyden: None,
         }
     }
 }
@@ -252,6 +289,8 @@ pub enum EstimatorKind {
     /// Recursive least squares on an unknown tool offset (needs `jacobian_error.kind =
     /// "parametric"`), and on the scalar error left.
     Tool,
+    /// A Broyden rank-one update of the whole Ĵ, and the scalar error left.
+    Broyden,
 }
 
 /// Faults that `sim` injects between the controller and the plant, each a window

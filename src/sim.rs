@@ -20,7 +20,7 @@ pub struct ScenarioController<T: Real, A, const N: usize, const D: usize> {
     trajectory: Trajectory<T, D>,
     resume: Resume,
     clock: ResumeState<T, D>,
-    state: ControllerState<T, N>,
+    state: ControllerState<T, N, D>,
     last_reference: Option<Reference<T, D>>,
 }
 
@@ -107,7 +107,7 @@ impl<T: Real, A: SerialArm<T, N, D> + ToolKinematics<T, N, D>, const N: usize, c
     }
 
     /// The controller's counters.
-    pub fn state(&self) -> &ControllerState<T, N> {
+    pub fn state(&self) -> &ControllerState<T, N, D> {
         &self.state
     }
 

@@ -94,23 +94,30 @@ fn panda_control_path_does_not_allocate() {
 }
 
 #[test]
-fn the_tool_estimator_on_the_panda_does_not_allocate() {
-    // 10⁴ closed-loop ticks of the Panda with the tool estimator: the regressor, the 3 × 3
-    // RLS, and once converged the model with the tool, every step.
+fn the_tool_and_broyden_estimators_on_the_panda_do_not_allocate() {
+    // 10⁴ closed-loop ticks of the Panda with the tool estimator (the regressor, the 3 × 3
+    // RLS, and once converged the model with the tool, every step) and with Broyden's.
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("scenarios/panda-tool.toml"))
         .unwrap()
         .replace("../robots/", &format!("{}/robots/", root.display()))
         .replace("literal = true", "k_max = 0.5");
-    for precision in ["f64", "f32"] {
-        let mut sc = Scenario::parse(&format!("{text}\n[estimator]\nkind = \"tool\"\n")).unwrap();
+    for (precision, kind, law) in [
+        ("f64", "tool", LawKind::Naive),
+        ("f32", "tool", LawKind::Naive),
+        ("f64", "tool", LawKind::Paper),
+        ("f64", "broyden", LawKind::Naive),
+        ("f32", "broyden", LawKind::Naive),
+    ] {
+        let mut sc = Scenario::parse(&format!("{text}\n[estimator]\nkind = \"{kind}\"\n")).unwrap();
+        sc.controller.law = law;
         sc.duration = 11.0;
         sc.controller.precision = if precision == "f64" {
             Precision::F64
         } else {
             Precision::F32
         };
-        steps_without_allocating(sc, "panda tool estimator");
+        steps_without_allocating(sc, "panda with an estimator of Ĵ");
     }
 }
 

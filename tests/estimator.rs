@@ -84,7 +84,20 @@ fn bad_estimator_values_name_their_field() {
         ("[estimator]\ntarget_g = 1.5\n", "estimator.target_g"),
         ("[estimator]\ncap = 0.2\n", "estimator.cap"),
         ("[estimator]\ntolerance = 0.0\n", "estimator.tolerance"),
-        ("[estimator]\nkind = \"broyden\"\n", "estimator.kind"),
+        ("[estimator]\nkind = \"newton\"\n", "estimator.kind"),
+        ("[estimator.broyden]\np0 = 1.0\n", "estimator.broyden"),
+        (
+            "[estimator]\nkind = \"broyden\"\n[estimator.broyden]\np0 = 0.0\n",
+            "estimator.broyden.p0",
+        ),
+        (
+            "[estimator]\nkind = \"broyden\"\n[estimator.broyden]\ntolerance = 1.0\n",
+            "estimator.broyden.tolerance",
+        ),
+        (
+            "[estimator]\nkind = \"broyden\"\n[estimator.broyden]\nmax_correction = inf\n",
+            "estimator.broyden.max_correction",
+        ),
         ("[estimator]\nforgeting = 0.9\n", "estimator"),
     ] {
         let e = Scenario::parse(&format!("{text}\n{extra}")).unwrap_err();
@@ -273,47 +286,97 @@ fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_na
     }
 }
 
+/// `sc` with `[estimator]` of `kind` (forgetting 0.995) and `law`, for `duration` s.
+fn learning(text: &str, dir: &Path, kind: &str, law: &str, duration: f64) -> Scenario {
+    let text = text
+        .replace("literal = true", "k_max = 0.5")
+        .replace("law = \"paper\"", &format!("law = \"{law}\""));
+    let mut sc = Scenario::parse_in(
+        &format!("{text}\n[estimator]\nkind = \"{kind}\"\nforgetting = 0.995\n"),
+        dir,
+    )
+    .unwrap();
+    sc.duration = duration;
+    sc
+}
+
 #[test]
 fn an_unknown_tool_is_learned_on_the_panda_and_the_ur5() {
-    use armloop::scenario::LawKind;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     for (file, truth) in [
         ("panda-tool.toml", [0.0, 0.0, 0.1]),
         ("ur5-tool.toml", [0.1, 0.0, 0.0]),
     ] {
-        for law in [LawKind::Paper, LawKind::Naive] {
-            let text = std::fs::read_to_string(root.join(file))
-                .unwrap()
-                .replace("literal = true", "k_max = 0.5");
-            let mut sc = Scenario::parse_in(
-                &format!("{text}\n[estimator]\nkind = \"tool\"\nforgetting = 0.995\n"),
-                &root,
-            )
-            .unwrap();
-            sc.duration = 2.0;
-            sc.controller.law = law;
-            let log = armloop::sim::simulate(&sc).unwrap();
+        let text = std::fs::read_to_string(root.join(file)).unwrap();
+        for law in ["paper", "naive"] {
+            let log = armloop::sim::simulate(&learning(&text, &root, "tool", law, 2.0)).unwrap();
             let s = summarize("t", &log);
-            assert!(s.ok, "{file} {law:?}: {}", s.status);
+            assert!(s.ok, "{file} {law}: {}", s.status);
             let p = s.estimate.unwrap().last.tool.unwrap();
             let err = p
                 .iter()
                 .zip(truth)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            assert!(err < 1e-6, "{file} {law:?}: {p:?}");
-            // Once converged, every step's Ĵ carries the tool.
-            let first = log
-                .rows
-                .iter()
-                .position(|r| Flags(r.flags).contains(Flags::TOOL))
-                .unwrap();
-            assert!(first < 500, "{file}: the tool entered Ĵ at tick {first}");
-            assert!(log.rows[first..]
-                .iter()
-                .all(|r| Flags(r.flags).contains(Flags::TOOL)));
+            assert!(err < 1e-6, "{file} {law}: {p:?}");
+            let learned = |r: &armloop::report::Row| Flags(r.flags).contains(Flags::LEARNED);
+            if law == "naive" {
+                // Once converged, every step's Ĵ carries the tool.
+                let first = log.rows.iter().position(learned).unwrap();
+                assert!(first < 500, "{file}: the tool entered Ĵ at tick {first}");
+                assert!(log.rows[first..].iter().all(learned));
+            } else {
+                // The paper law keeps the model's Ĵ: its torques are those of the scalar
+                // estimator alone, to the bit.
+                assert!(!log.rows.iter().any(learned));
+                let scalar =
+                    armloop::sim::simulate(&learning(&text, &root, "scalar", law, 2.0)).unwrap();
+                for (a, b) in log.rows.iter().zip(&scalar.rows) {
+                    assert_eq!(a.tau, b.tau, "{file} tick {}", a.k);
+                }
+            }
         }
     }
+}
+
+#[test]
+fn broyden_learns_the_whole_jacobian_for_computed_torque() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let text = std::fs::read_to_string(root.join("default.toml")).unwrap();
+    let rms = |kind: Option<&str>, law: &str| {
+        let sc = match kind {
+            Some(kind) => learning(&text, &root, kind, law, 5.0),
+            None => {
+                let mut sc = Scenario::parse_in(&text, &root).unwrap();
+                sc.controller.law = if law == "naive" {
+                    armloop::scenario::LawKind::Naive
+                } else {
+                    armloop::scenario::LawKind::Paper
+                };
+                sc
+            }
+        };
+        let log = armloop::sim::simulate(&sc).unwrap();
+        let s = summarize("t", &log);
+        assert!(s.ok, "{kind:?} {law}: {}", s.status);
+        (log, s.norm.rms_last_second)
+    };
+    // k = 0.6: the naive law with the Broyden Ĵ tracks as the exact law does (7.3e-6 m),
+    // against 2.96e-3 m with the model's Ĵ.
+    let (_, plain) = rms(None, "naive");
+    let (log, learned) = rms(Some("broyden"), "naive");
+    println!("naive: {plain:.3e} m with the model's Ĵ, {learned:.3e} m with Broyden's");
+    assert!(learned < plain * 0.01, "{learned} vs {plain}");
+    let first = log
+        .rows
+        .iter()
+        .position(|r| Flags(r.flags).contains(Flags::LEARNED))
+        .unwrap();
+    assert!(first < 500, "{first}");
+    // The paper law keeps the model's Ĵ: the same torques as the scalar estimator's.
+    let (a, _) = rms(Some("broyden"), "paper");
+    let (b, _) = rms(Some("scalar"), "paper");
+    assert!(a.rows.iter().zip(&b.rows).all(|(x, y)| x.tau == y.tau));
 }
 
 #[test]

@@ -19,7 +19,7 @@ pub struct Command<T: Real, const N: usize> {
 
 /// The controller's mutable state: the last command and counters of flagged steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControllerState<T: Real, const N: usize> {
+pub struct ControllerState<T: Real, const N: usize, const D: usize> {
     /// The last command issued.
     pub last: Command<T, N>,
     /// Steps taken.
@@ -31,10 +31,10 @@ pub struct ControllerState<T: Real, const N: usize> {
     /// Steps that fell back to the defined output.
     pub fallback_steps: u64,
     /// The online estimate (None until the first step of a controller with an estimator).
-    pub estimate: Option<EstimatorState<T>>,
+    pub estimate: Option<EstimatorState<T, D>>,
 }
 
-impl<T: Real, const N: usize> ControllerState<T, N> {
+impl<T: Real, const N: usize, const D: usize> ControllerState<T, N, D> {
     /// A fresh state: zero torque, no steps.
     pub fn new() -> Self {
         Self {
@@ -52,7 +52,7 @@ impl<T: Real, const N: usize> ControllerState<T, N> {
     }
 }
 
-impl<T: Real, const N: usize> Default for ControllerState<T, N> {
+impl<T: Real, const N: usize, const D: usize> Default for ControllerState<T, N, D> {
     fn default() -> Self {
         Self::new()
     }
@@ -200,7 +200,7 @@ where
     /// [`Flags::NON_FINITE_INPUT`] and [`Flags::FALLBACK`].
     pub fn step(
         &self,
-        state: &mut ControllerState<T, N>,
+        state: &mut ControllerState<T, N, D>,
         m: &Measurement<T, N, D>,
         r: &Reference<T, D>,
     ) -> Command<T, N> {
@@ -229,31 +229,45 @@ where
     #[inline]
     fn linearise(
         &self,
-        state: &mut ControllerState<T, N>,
+        state: &mut ControllerState<T, N, D>,
         m: &Measurement<T, N, D>,
         r: &Reference<T, D>,
     ) -> Command<T, N> {
         let terms = self.config.model.terms(&m.q, &m.qd);
         let (mut j_hat, mut jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
         let mut adapted = false;
-        let mut tool = false;
+        // Ĵ is the learned one this step (tool offset or Broyden).
+        let mut learned = false;
         let mut relaxation = None;
         if let Some(e) = &self.config.estimator {
-            // The sample: the sensor's Ẋ against the model's Ĵ q̇ (with the tool estimate).
-            let mut jq = j_hat * m.qd;
+            // The paper law keeps the model's Ĵ, whose error λ's band is argued for; a learned
+            // Ĵ serves computed torque only (its stability does not rest on λ).
+            let use_learned = matches!(self.config.law, Law::ComputedTorque(_));
+            let model_jq = j_hat * m.qd;
+            // The learned prediction of Ẋ: the model's, with the tool or the Broyden correction.
+            let mut jq = model_jq;
             let s = state.estimate.get_or_insert_with(|| e.state());
+            if let Some((c, converged)) = e.observe_broyden(s, &model_jq, &m.xd) {
+                jq += c * model_jq;
+                if converged && use_learned {
+                    j_hat += c * j_hat;
+                    jdot_qdot_hat += c * jdot_qdot_hat;
+                    learned = true;
+                }
+            }
             if let JacobianModel::Parametric(k) = &self.config.jacobian {
                 let phi = k.tool_regressor(&m.q, &m.qd);
-                if let Some((p, converged)) = e.observe_tool(s, &phi, &(m.xd - jq)) {
+                if let Some((p, converged)) = e.observe_tool(s, &phi, &(m.xd - model_jq)) {
                     jq += phi * p;
-                    if converged {
+                    if converged && use_learned {
                         let with = k.with_tool(&p).kinematics(&m.q, &m.qd);
                         (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
-                        tool = true;
+                        learned = true;
                     }
                 }
             }
-            let a = e.observe(s, &m.xd, &jq);
+            // The scalar sample is of the Ĵ the law will use (θ̂ then scales it further).
+            let a = e.observe(s, &m.xd, if use_learned { &jq } else { &model_jq });
             adapted = a.mode == Relaxation::Adaptive;
             match self.config.law {
                 Law::Paper(_) => relaxation = Some(a.lambda),
@@ -289,8 +303,8 @@ where
         if adapted {
             flags.insert(Flags::ADAPTED);
         }
-        if tool {
-            flags.insert(Flags::TOOL);
+        if learned {
+            flags.insert(Flags::LEARNED);
         }
         Command {
             tau,

@@ -34,8 +34,9 @@ impl Flags {
     /// Controller: the online estimate of the Jacobian error set λ (paper law) or corrected
     /// Ĵ (computed torque) this step.
     pub const ADAPTED: Flags = Flags(1 << 13);
-    /// The step's Ĵ carried the learned tool offset (`estimate::tool`, converged).
-    pub const TOOL: Flags = Flags(1 << 14);
+    /// Controller: the step's Ĵ was the learned one (the tool offset of `estimate::tool`, or
+    /// the Broyden correction of `estimate::broyden`, once converged; computed torque only).
+    pub const LEARNED: Flags = Flags(1 << 14);
 
     /// No flag set.
     pub const fn empty() -> Self {

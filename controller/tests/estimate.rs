@@ -446,3 +446,130 @@ mod tool {
         }
     }
 }
+
+mod broyden {
+    //! The Broyden estimator of the task-space correction C (Ĵ_B = (I + C) Ĵ).
+    use super::Noise;
+    use armloop_controller::estimate::{Broyden, BroydenConfig, BroydenState};
+    use armloop_shared::{Real, SMatrix, SVector};
+
+    /// v = Ĵ q̇ turning slowly, one turn in 6.3 s (the default circle's), |v| = 0.2 m/s;
+    /// Ẋ = (I + C) v with noise σ.
+    fn samples(
+        ticks: usize,
+        c: SMatrix<f64, 2, 2>,
+        sigma: f64,
+    ) -> Vec<(SVector<f64, 2>, SVector<f64, 2>)> {
+        let mut noise = Noise(3);
+        (0..ticks)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let v = SVector::<f64, 2>::new(t.cos(), t.sin()) * 0.2;
+                let xd = v + c * v + SVector::<f64, 2>::new(noise.next(), noise.next()) * sigma;
+                (v, xd)
+            })
+            .collect()
+    }
+
+    fn run<T: Real>(
+        b: &Broyden<T>,
+        data: &[(SVector<f64, 2>, SVector<f64, 2>)],
+    ) -> BroydenState<T, 2> {
+        let mut s = BroydenState::new(b);
+        for (v, xd) in data {
+            b.update(&mut s, &v.map(T::lit), &xd.map(T::lit));
+        }
+        s
+    }
+
+    #[test]
+    fn the_correction_converges_on_a_slowly_turning_motion() {
+        // A scalar error (k = 0.6: C = 1.5 I) and a general miscalibration.
+        let b = Broyden::try_new(BroydenConfig::<f64>::new()).unwrap();
+        for c in [
+            SMatrix::<f64, 2, 2>::identity() * 1.5,
+            SMatrix::<f64, 2, 2>::new(0.3, -0.2, 0.1, -0.4),
+        ] {
+            let s = run(&b, &samples(3000, c, 0.0));
+            assert!((s.correction - c).amax() < 1e-4, "{:?}", s.correction);
+            assert!(b.converged(&s) && b.relative_error(&s) < 1e-2);
+            // With 1 mm/s of noise: to 1e-2.
+            let s = run(&b, &samples(3000, c, 1e-3));
+            assert!((s.correction - c).amax() < 1e-2, "{:?}", s.correction);
+        }
+    }
+
+    #[test]
+    fn the_correction_does_not_move_at_rest_and_refuses_bad_samples() {
+        let b = Broyden::try_new(BroydenConfig::<f64>::new()).unwrap();
+        let mut s = BroydenState::<f64, 2>::new(&b);
+        let mut noise = Noise(9);
+        for _ in 0..1000 {
+            // At rest: v = 0 whatever the sensor says.
+            let xd = SVector::<f64, 2>::new(noise.next(), noise.next()) * 1e-2;
+            assert!(!b.update(&mut s, &SVector::zeros(), &xd));
+        }
+        assert_eq!((s.updates, s.refused), (0, 1000));
+        assert_eq!(s.correction, SMatrix::<f64, 2, 2>::zeros());
+        assert!(!b.converged(&s));
+        let v = SVector::<f64, 2>::new(0.1, 0.0);
+        assert!(!b.update(&mut s, &v, &SVector::<f64, 2>::new(f64::NAN, 0.0)));
+        // A wild sample is bounded.
+        assert!(b.update(&mut s, &v, &SVector::<f64, 2>::new(1e12, -1e12)));
+        assert!(s.correction.amax() <= 10.0);
+    }
+
+    #[test]
+    fn f32_agrees_with_f64() {
+        let data = samples(3000, SMatrix::<f64, 2, 2>::new(0.3, -0.2, 0.1, -0.4), 1e-3);
+        let a = run(
+            &Broyden::try_new(BroydenConfig::<f64>::new()).unwrap(),
+            &data,
+        );
+        let b = run(
+            &Broyden::try_new(BroydenConfig::<f32>::new()).unwrap(),
+            &data,
+        );
+        let d = (a.correction - b.correction.map(f64::from)).amax();
+        println!("Broyden correction, f32 against f64: {d:.2e}");
+        assert!(d < 1e-3, "{d}");
+    }
+
+    #[test]
+    fn bad_settings_name_their_field() {
+        let base = BroydenConfig::<f64>::new();
+        for (c, field) in [
+            (
+                BroydenConfig {
+                    forgetting: 1.5,
+                    ..base
+                },
+                "estimator.forgetting",
+            ),
+            (
+                BroydenConfig {
+                    excitation: -1.0,
+                    ..base
+                },
+                "estimator.broyden.excitation",
+            ),
+            (BroydenConfig { p0: 0.0, ..base }, "estimator.broyden.p0"),
+            (
+                BroydenConfig {
+                    max_correction: f64::INFINITY,
+                    ..base
+                },
+                "estimator.broyden.max_correction",
+            ),
+            (
+                BroydenConfig {
+                    tolerance: 1.0,
+                    ..base
+                },
+                "estimator.broyden.tolerance",
+            ),
+        ] {
+            assert_eq!(Broyden::try_new(c).unwrap_err().field, field);
+        }
+    }
+}

@@ -6,11 +6,15 @@
 //! - [`relaxation`]: λ = (1 − k̂) g* inside a band that keeps the loop gain in (0, 2) whatever
 //!   the estimate, with the conservative λ₀ = 1 − k_max as the fallback.
 //! - [`tool`]: recursive least squares on an unknown tool offset, which enters the tip's
-//!   velocity linearly; once converged the controller's Ĵ is its model's with the tool.
+//!   velocity linearly; once converged, computed torque's Ĵ is its model's with the tool.
+//! - [`broyden`]: a rank-one (Broyden) update of the whole Ĵ, for an error with no structure
+//!   the model knows.
+pub mod broyden;
 pub mod relaxation;
 pub mod scalar;
 pub mod tool;
 
+pub use broyden::{Broyden, BroydenConfig, BroydenState};
 pub use relaxation::{AdaptiveRelaxation, Relaxation};
 pub use scalar::{Confidence, ScalarRls, ScalarRlsConfig, ScalarRlsState};
 pub use tool::{ToolConfidence, ToolRls, ToolRlsConfig, ToolRlsState};
@@ -21,8 +25,11 @@ use armloop_shared::{Real, SMatrix, SVector};
 /// What the controller learns online: the scalar estimate and the relaxation that follows it,
 /// and optionally an unknown tool.
 ///
-/// With a tool estimator the scalar one measures what is left: its sample is Ẋ against the
-/// model's prediction with the tool estimate, Ĵ q̇ + Φ p̂.
+/// A tool or Broyden estimator learns a better Ĵ; the controller uses it in computed torque
+/// only, where the scalar estimate then measures what is left (its sample is Ẋ against the
+/// learned prediction). The paper law keeps the model's Ĵ and takes λ from the scalar
+/// estimate of that Ĵ's error: the band's (0, 2) argument is about the model's Ĵ, and a
+/// learned Ĵ could be wrong where the motion has not taught it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimator<T: Real> {
     /// The estimator of k.
@@ -31,11 +38,13 @@ pub struct Estimator<T: Real> {
     pub relaxation: AdaptiveRelaxation<T>,
     /// The estimator of an unknown tool offset (None: none).
     pub tool: Option<ToolRls<T>>,
+    /// The Broyden estimator of the whole Ĵ (None: none).
+    pub broyden: Option<Broyden<T>>,
 }
 
-/// The estimator's state and what it last decided.
+/// The estimator's state and what it last decided, for `D` task dimensions.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EstimatorState<T: Real> {
+pub struct EstimatorState<T: Real, const D: usize> {
     /// The estimate.
     pub rls: ScalarRlsState<T>,
     /// The λ of the last step.
@@ -44,6 +53,8 @@ pub struct EstimatorState<T: Real> {
     pub mode: Relaxation,
     /// The tool estimate, where there is a tool estimator.
     pub tool: Option<ToolRlsState<T>>,
+    /// The Broyden correction, where there is a Broyden estimator.
+    pub broyden: Option<BroydenState<T, D>>,
 }
 
 /// The tool estimate as reported.
@@ -74,6 +85,8 @@ pub struct EstimateReport<T: Real> {
     pub updates: u64,
     /// The tool estimate, where there is a tool estimator.
     pub tool: Option<ToolReport<T>>,
+    /// The Broyden estimator's relative prediction error √ρ and whether it has converged.
+    pub broyden: Option<(T, bool)>,
 }
 
 /// One step's use of the estimate.
@@ -98,25 +111,52 @@ impl<T: Real> Estimator<T> {
             rls,
             relaxation,
             tool: None,
+            broyden: None,
         })
     }
 
-    /// The same, with a tool estimator.
+    /// The same, with a Broyden estimator of the whole Ĵ (instead of a tool estimator).
+    pub fn with_broyden(self, broyden: Broyden<T>) -> Self {
+        Self {
+            broyden: Some(broyden),
+            tool: None,
+            ..self
+        }
+    }
+
+    /// The same, with a tool estimator (instead of a Broyden estimator).
     pub fn with_tool(self, tool: ToolRls<T>) -> Self {
         Self {
             tool: Some(tool),
+            broyden: None,
             ..self
         }
     }
 
     /// The state before the first sample: the prior, λ₀.
-    pub fn state(&self) -> EstimatorState<T> {
+    pub fn state<const D: usize>(&self) -> EstimatorState<T, D> {
         EstimatorState {
             rls: ScalarRlsState::new(&self.rls),
             lambda: self.relaxation.fallback(),
             mode: Relaxation::Fallback,
             tool: self.tool.as_ref().map(ToolRlsState::new),
+            broyden: self.broyden.as_ref().map(BroydenState::new),
         }
+    }
+
+    /// Takes one sample for the Broyden estimator: the model's prediction Ĵ q̇ and Ẋ.
+    /// Returns the correction C ((I + C) Ĵ is the scalar estimator's model) and whether it has
+    /// converged; None without a Broyden estimator.
+    #[inline]
+    pub fn observe_broyden<const D: usize>(
+        &self,
+        s: &mut EstimatorState<T, D>,
+        jq: &SVector<T, D>,
+        xd: &SVector<T, D>,
+    ) -> Option<(SMatrix<T, D, D>, bool)> {
+        let (b, bs) = (self.broyden.as_ref()?, s.broyden.as_mut()?);
+        b.update(bs, jq, xd);
+        Some((bs.correction, b.converged(bs)))
     }
 
     /// Takes one sample of the tool: Φ(q, q̇) and what the model missed, Ẋ − Ĵ q̇. Returns
@@ -125,7 +165,7 @@ impl<T: Real> Estimator<T> {
     #[inline]
     pub fn observe_tool<const D: usize>(
         &self,
-        s: &mut EstimatorState<T>,
+        s: &mut EstimatorState<T, D>,
         phi: &SMatrix<T, D, 3>,
         miss: &SVector<T, D>,
     ) -> Option<(SVector<T, 3>, bool)> {
@@ -152,10 +192,11 @@ impl<T: Real> Estimator<T> {
     ///     e.observe(&mut s, &(jq * 2.5), &jq); // k = 0.6: Ẋ = Ĵq̇ / (1 − k)
     /// }
     /// let r = e.report(&s);
-    /// assert!((r.k_hat - 0.6).abs() < 1e-9 && r.converged);
+    /// // Within the prior's pull (P₀ = 10³ against 200 samples of |Ĵq̇|² = 0.05).
+    /// assert!((r.k_hat - 0.6).abs() < 1e-4 && r.converged);
     /// assert_eq!((r.mode, r.updates), (Relaxation::Adaptive, 200));
     /// ```
-    pub fn report(&self, s: &EstimatorState<T>) -> EstimateReport<T> {
+    pub fn report<const D: usize>(&self, s: &EstimatorState<T, D>) -> EstimateReport<T> {
         let c = self.rls.confidence(&s.rls);
         EstimateReport {
             k_hat: self.rls.k_hat(&s.rls),
@@ -172,6 +213,11 @@ impl<T: Real> Estimator<T> {
                     converged: c.converged,
                 }
             }),
+            broyden: self
+                .broyden
+                .as_ref()
+                .zip(s.broyden.as_ref())
+                .map(|(b, bs)| (b.relative_error(bs), b.converged(bs))),
         }
     }
 
@@ -180,7 +226,7 @@ impl<T: Real> Estimator<T> {
     #[inline]
     pub fn observe<const D: usize>(
         &self,
-        s: &mut EstimatorState<T>,
+        s: &mut EstimatorState<T, D>,
         xd: &SVector<T, D>,
         jq: &SVector<T, D>,
     ) -> Adaptation<T> {

@@ -16,7 +16,7 @@
 //! error √(P_ii σ̂²); the estimate is converged once it has had
 //! [`ToolRlsConfig::min_updates`] updates and every axis the motion has informed (P_ii < P₀/2) is
 //! known to [`ToolRlsConfig::tolerance`]: its standard error, and the prior's remaining pull toward
-//! 0, (P_ii / P₀) × the largest offset, both below it. An axis the motion never excites (along a
+//! 0, (P_ii μⁿ / P₀) × the largest offset after n updates, both below it. An axis the motion never excites (along a
 //! 2-link forearm's normal, say) stays at its prior, 0.
 use crate::ConfigError;
 use armloop_shared::{Real, SMatrix, SVector};
@@ -88,6 +88,8 @@ pub struct ToolRlsState<T: Real> {
     pub offset: SVector<T, 3>,
     /// The gain P.
     pub gain: SMatrix<T, 3, 3>,
+    /// What is left of the prior's weight, μⁿ after n updates.
+    pub prior: T,
     /// The residual variance σ̂² per task axis, (m/s)².
     pub residual: T,
     /// Samples that updated the estimate.
@@ -102,6 +104,7 @@ impl<T: Real> ToolRlsState<T> {
         Self {
             offset: SVector::zeros(),
             gain: SMatrix::identity() * rls.config.p0,
+            prior: T::one(),
             residual: T::zero(),
             updates: 0,
             refused: 0,
@@ -204,6 +207,7 @@ impl<T: Real> ToolRls<T> {
         }
         s.offset = x;
         s.gain = p;
+        s.prior *= c.forgetting;
         let after = (miss - phi * x).norm_squared() / T::lit(D as f64);
         let alpha = (T::one() / T::lit((s.updates + 1) as f64)).max(T::one() - c.forgetting);
         s.residual += (after - s.residual) * alpha;
@@ -222,10 +226,10 @@ impl<T: Real> ToolRls<T> {
         for i in 0..3 {
             se[i] = (p[(i, i)] * s.residual).max(T::zero()).sqrt();
             informed[i] = p[(i, i)] < half;
-            // The prior p = 0 still pulls p̂ toward it by about (P_ii / P₀) p, which the
+            // The prior p = 0 still pulls p̂ toward it by about (P_ii μⁿ / P₀) p, which the
             // residual does not show (a slow start fits its few samples well): bound it by
             // the largest offset believed.
-            let pull = p[(i, i)] / c.p0 * c.max_offset;
+            let pull = p[(i, i)] * s.prior / c.p0 * c.max_offset;
             ok &= !informed[i] || (se[i] < c.tolerance && pull < c.tolerance);
         }
         ToolConfidence {

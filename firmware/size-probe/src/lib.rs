@@ -28,7 +28,7 @@ pub extern "C" fn armloop_panda_chain_f32() -> Result<Chain<f32, 7>, ChainError>
 #[no_mangle]
 pub extern "C" fn armloop_step_panda_f32(
     ctl: &Controller<f32, Chain<f32, 7>, 7, 6>,
-    state: &mut ControllerState<f32, 7>,
+    state: &mut ControllerState<f32, 7, 6>,
     m: &Measurement<f32, 7, 6>,
     r: &Reference<f32, 6>,
 ) -> Command<f32, 7> {
@@ -39,7 +39,7 @@ pub extern "C" fn armloop_step_panda_f32(
 #[no_mangle]
 pub extern "C" fn armloop_step_f32(
     ctl: &Controller<f32, TwoLink<f32>, 2, 2>,
-    state: &mut ControllerState<f32, 2>,
+    state: &mut ControllerState<f32, 2, 2>,
     m: &Measurement<f32, 2, 2>,
     r: &Reference<f32, 2>,
 ) -> Command<f32, 2> {
@@ -50,7 +50,7 @@ pub extern "C" fn armloop_step_f32(
 #[no_mangle]
 pub extern "C" fn armloop_step_f64(
     ctl: &Controller<f64, TwoLink<f64>, 2, 2>,
-    state: &mut ControllerState<f64, 2>,
+    state: &mut ControllerState<f64, 2, 2>,
     m: &Measurement<f64, 2, 2>,
     r: &Reference<f64, 2>,
 ) -> Command<f64, 2> {
