@@ -148,9 +148,13 @@ fn estimator(e: &EstimatorBits) -> Estimator<f32> {
     });
     let relax = AdaptiveRelaxation::try_new(f(e.target_g[0]), f(e.k_max[0]), f(e.cap[0]));
     match (rls, relax) {
-        (Ok(rls), Ok(relax)) => Estimator {
-            rls,
-            relaxation: relax,
+        (Ok(rls), Ok(relax)) => match Estimator::try_new(rls, relax) {
+            Ok(e) => e,
+            Err(_) => {
+                hprintln!("estimator configuration refused");
+                debug::exit(debug::EXIT_FAILURE);
+                loop {}
+            }
         },
         _ => {
             hprintln!("estimator configuration refused");
@@ -199,7 +203,7 @@ fn validated<A, const N: usize, const D: usize>(
     cfg: ControllerConfig<f32, A, N, D>,
 ) -> Controller<f32, A, N, D>
 where
-    A: armloop_shared::SerialArm<f32, N, D>,
+    A: armloop_shared::SerialArm<f32, N, D> + armloop_shared::ToolKinematics<f32, N, D>,
 {
     match Controller::try_new(cfg) {
         Ok(c) => c,
@@ -336,7 +340,7 @@ fn replay<A, T, const N: usize, const D: usize>(
     tick: impl Fn(&T) -> (Measurement<f32, N, D>, Reference<f32, D>, [u32; N], u16),
 ) -> u32
 where
-    A: SerialArm<f32, N, D>,
+    A: SerialArm<f32, N, D> + armloop_shared::ToolKinematics<f32, N, D>,
 {
     let mut state = ControllerState::new();
     let mut worst = 0;
@@ -427,7 +431,7 @@ fn instructions_per_step<A, const N: usize, const D: usize>(
     per_tick: u32,
 ) -> u32
 where
-    A: SerialArm<f32, N, D>,
+    A: SerialArm<f32, N, D> + armloop_shared::ToolKinematics<f32, N, D>,
 {
     let mut state = ControllerState::new();
     let reps = 20u32;
@@ -462,7 +466,7 @@ fn measure_step<A, const N: usize, const D: usize>(
     prepared: &[(Measurement<f32, N, D>, Reference<f32, D>); 50],
     per_tick: u32,
 ) where
-    A: SerialArm<f32, N, D>,
+    A: SerialArm<f32, N, D> + armloop_shared::ToolKinematics<f32, N, D>,
 {
     let n = instructions_per_step(ctl, prepared, per_tick);
     let (m, r) = &prepared[10];
