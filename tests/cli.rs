@@ -57,8 +57,14 @@ fn sim_writes_csv_summary_and_plot() {
     }
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 1500, "one row per 1 ms tick");
+    // Every field a finite number, but the estimator's: empty without one.
+    let estimate = armloop::report::ESTIMATE_COLUMNS;
     for r in &rows {
-        for f in r.iter() {
+        for (h, f) in headers.iter().zip(r.iter()) {
+            if estimate.contains(&h) {
+                assert_eq!(f, "", "{h}");
+                continue;
+            }
             let v: f64 = f.parse().expect("numeric");
             assert!(v.is_finite());
         }

@@ -321,10 +321,21 @@ fn run_matches_sim_over(dir: &Path, sc: &Path, transport: &str) {
         sim_out.to_str().unwrap(),
     ]);
     assert!(o.status.success());
-    let (run, sim) = (
-        csv_rows(&run_out.join("log.csv")),
-        csv_rows(&sim_out.join("log.csv")),
-    );
+    // The estimator's columns (the last ones) are the sim's only: the plant writes a run's
+    // log and does not see the estimate (a replay of the run recomputes it).
+    let strip = |rows: Vec<String>| -> Vec<String> {
+        let n = armloop::report::ESTIMATE_COLUMNS.len();
+        rows.into_iter()
+            .map(|r| {
+                let f: Vec<&str> = r.split(',').collect();
+                f[..f.len() - n].join(",")
+            })
+            .collect()
+    };
+    let run_rows = csv_rows(&run_out.join("log.csv"));
+    let n = armloop::report::ESTIMATE_COLUMNS.len();
+    assert!(run_rows.iter().all(|r| r.ends_with(&",".repeat(n))));
+    let (run, sim) = (strip(run_rows), strip(csv_rows(&sim_out.join("log.csv"))));
     assert_eq!(run.len(), sim.len());
     let t = json(&run_out.join("timing.json"));
     let misses: Vec<u64> = t["miss_ticks"]
