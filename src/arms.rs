@@ -327,6 +327,21 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
                 Precision::F64 => controller::<f64, A, N, D>(sc, &arms).map(|_| ())?,
                 Precision::F32 => controller::<f32, A, N, D>(sc, &arms).map(|_| ())?,
             }
+            // And the controller after a change of k, its errors naming the change's fields.
+            if let Some((_, after)) = sc.after_change() {
+                let built = match sc.controller.precision {
+                    Precision::F64 => controller::<f64, A, N, D>(&after, &arms).map(|_| ()),
+                    Precision::F32 => controller::<f32, A, N, D>(&after, &arms).map(|_| ()),
+                };
+                built.map_err(|mut e| {
+                    e.field = match e.field.as_str() {
+                        "jacobian_error.k" => "jacobian_error.change.k".into(),
+                        "controller.relaxation" => "jacobian_error.change.relaxation".into(),
+                        _ => e.field,
+                    };
+                    e
+                })?;
+            }
             safety(sc, &arms)?;
             resume(sc)?;
             if sc.arm.kind == ArmKind::TwoLink {

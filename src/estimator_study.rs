@@ -303,9 +303,8 @@ pub fn run(case: &Case, idx: usize, mode: Mode, noise: usize) -> Result<(Run, Tr
             None => sc.relaxation(),
         }),
     };
-    let loop_gain = match (mode, k_end, lambda) {
-        (Mode::Oracle, None, _) => Some(1.0),
-        (_, Some(k), Some(l)) => Some(l / (1.0 - k)),
+    let loop_gain = match (k_end, lambda) {
+        (Some(k), Some(l)) => Some(l / (1.0 - k)),
         _ => None,
     };
     let est = summary.estimate.filter(|_| mode == Mode::Adaptive);

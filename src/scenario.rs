@@ -515,8 +515,10 @@ pub enum JacobianErrorSpec {
     },
 }
 
-/// A change of the scalar Jacobian error during a run (`[jacobian_error.change]`): the
-/// world changes, not the controller's belief, so the error it has to live with does.
+/// A change of the scalar Jacobian error during a run (`[jacobian_error.change]`): a tool
+/// picked up changes how far the controller's Ĵ is from the arm's J. In the scalar model the
+/// plant is the reference, so from `at` on the controller steps with Ĵ = (1 − k') J (its state,
+/// and its estimate, carried over).
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct KChange {
@@ -943,10 +945,13 @@ impl Scenario {
                     ));
                 }
                 if let Some(c) = change {
-                    if !(c.at.is_finite() && c.at >= 0.0) {
+                    if !(c.at.is_finite() && c.at >= 0.0 && c.at < self.duration) {
                         return Err(err(
                             "jacobian_error.change.at",
-                            format!("must be finite and >= 0, got {}", c.at),
+                            format!(
+                                "must be in [0, duration = {} s), got {}",
+                                self.duration, c.at
+                            ),
                         ));
                     }
                     if !(0.0..1.0).contains(&c.k) {

@@ -117,6 +117,23 @@ fn the_tool_and_broyden_estimators_on_the_panda_do_not_allocate() {
         } else {
             Precision::F32
         };
+        // The learned Ĵ's path is the one counted: it is reached within the ticks counted.
+        if law == LawKind::Naive {
+            let mut short = sc.clone();
+            short.duration = 2.0;
+            let log = armloop::sim::simulate(&short).unwrap();
+            let learned = log
+                .rows
+                .iter()
+                .filter(|r| {
+                    armloop_controller::Flags(r.flags).contains(armloop_controller::Flags::LEARNED)
+                })
+                .count();
+            assert!(
+                learned > 100,
+                "{kind} {precision}: LEARNED on {learned} ticks"
+            );
+        }
         steps_without_allocating(sc, "panda with an estimator of Ĵ");
     }
 }

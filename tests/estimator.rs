@@ -212,6 +212,7 @@ fn a_bad_change_of_k_names_its_field() {
             "jacobian_error.change.relaxation",
         ),
         ("at = 1.0", "jacobian_error"),
+        ("at = 5.0\nk = 0.5", "jacobian_error.change.at"),
         ("at = 1.0\nk = 0.5\nwhen = 2", "jacobian_error"),
     ] {
         let e =
@@ -219,6 +220,15 @@ fn a_bad_change_of_k_names_its_field() {
         assert!(e.field.starts_with(field), "{change}: {e}");
         assert_eq!(e.to_string().lines().count(), 1, "{e}");
     }
+    // Checked in the precision it runs in, with the change's field name: k' = 0.99999999
+    // is below 1 in f64 and rounds to 1 in f32.
+    let mut sc = Scenario::parse(&format!(
+        "{text}\n[jacobian_error.change]\nat = 1.0\nk = 0.99999999\n"
+    ))
+    .unwrap();
+    sc.controller.precision = armloop::scenario::Precision::F32;
+    let e = sc.validate().unwrap_err();
+    assert_eq!(e.field, "jacobian_error.change.k", "{e}");
 }
 
 #[test]

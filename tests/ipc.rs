@@ -409,9 +409,16 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
     // A whole period of deadline and a polling controller: misses are rare, but allowed.
     let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n");
     run_matches_sim(dir.path(), &sc);
-    // With a controller that learns (its estimate is state carried from step to step).
+    // With a controller that learns (its estimate is state carried from step to step), and a
+    // Jacobian error that changes at t = 1 s (the controller process switches where the sim
+    // does, by the measurement's time).
     let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(dir.path(), 2.0, "[realtime]\ndeadline = 1.0\n[estimator]\n");
+    let sc = scenario(
+        dir.path(),
+        2.0,
+        "[realtime]\ndeadline = 1.0\n[estimator]\nforgetting = 0.995\n\
+         [jacobian_error.change]\nat = 1.0\nk = 0.3\n",
+    );
     run_matches_sim(dir.path(), &sc);
     let log = csv_rows(&dir.path().join("run/log.csv"));
     let adapted = log
@@ -421,8 +428,9 @@ fn run_matches_offline_sim_to_the_bit_until_the_first_miss() {
             flags & armloop_controller::Flags::ADAPTED.bits() != 0
         })
         .count();
+    // Most ticks, less the time the estimate is unsure after the change.
     assert!(
-        adapted > 1500,
+        adapted > 1000,
         "λ set by the estimate on {adapted} of 2000 ticks"
     );
 }

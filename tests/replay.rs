@@ -309,3 +309,32 @@ fn a_replay_recomputes_the_estimate_the_log_carries() {
     assert!(logged.iter().all(|r| r.iter().all(|x| !x.is_empty())));
     assert_eq!(logged, replayed);
 }
+
+#[test]
+fn a_change_of_k_mid_run_replays_to_the_bit() {
+    // The replay switches to the changed controller where the sim did: by the recorded
+    // measurement's time.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(
+        dir.path(),
+        "default-estimator.toml",
+        1.5,
+        "[jacobian_error.change]\nat = 0.7\nk = 0.3\n",
+    );
+    let src = sim(dir.path(), &sc);
+    let report = replay(&src, dir.path(), "replay", &[]);
+    assert_eq!(report["identical"], true, "{report}");
+    assert_eq!(report["compared"], 1500, "{report}");
+    // Without the change the same log does not replay: the change is what ran.
+    let plain = dir.path().join("plain.toml");
+    let text = std::fs::read_to_string(&sc).unwrap();
+    let cut = text.find("[jacobian_error.change]").unwrap();
+    std::fs::write(&plain, &text[..cut]).unwrap();
+    let other = replay(
+        &src,
+        dir.path(),
+        "plain",
+        &["--scenario", plain.to_str().unwrap()],
+    );
+    assert_eq!(other["identical"], false, "{other}");
+}

@@ -150,7 +150,7 @@ impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D,
             return Err(ConfigError {
                 field: "estimator.kind",
                 reason: "a tool estimate needs the controller's own kinematics model \
-                         (jacobian_error.kind = \"parametric\")",
+                         (jacobian_error.kind = \"parametric\", and a law other than exact)",
             });
         }
         if let Some(limit) = &self.torque_limit {
@@ -244,30 +244,28 @@ where
             // Ĵ serves computed torque only (its stability does not rest on λ).
             let use_learned = matches!(self.config.law, Law::ComputedTorque(_));
             let model_jq = j_hat * m.qd;
-            // The learned prediction of Ẋ: the model's, with the tool or the Broyden correction.
-            let mut jq = model_jq;
             let s = state.estimate.get_or_insert_with(|| e.state());
-            if let Some((c, converged)) = e.observe_broyden(s, &model_jq, &m.xd) {
-                jq += c * model_jq;
-                if converged && use_learned {
-                    j_hat += c * j_hat;
-                    jdot_qdot_hat += c * jdot_qdot_hat;
+            // This step's learned Ĵ is what the samples before this one taught (a prediction:
+            // this sample then teaches the next step).
+            if let Some((c, true)) = e.broyden_estimate(s).filter(|_| use_learned) {
+                j_hat += c * j_hat;
+                jdot_qdot_hat += c * jdot_qdot_hat;
+                learned = true;
+            }
+            let tool = match &self.config.jacobian {
+                JacobianModel::Parametric(k) => Some((k, k.tool_regressor(&m.q, &m.qd))),
+                _ => None,
+            };
+            if let (Some((k, _)), Some((p, true))) = (&tool, e.tool_estimate(s)) {
+                if use_learned {
+                    let with = k.with_tool(&p).kinematics(&m.q, &m.qd);
+                    (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
                     learned = true;
                 }
             }
-            if let JacobianModel::Parametric(k) = &self.config.jacobian {
-                let phi = k.tool_regressor(&m.q, &m.qd);
-                if let Some((p, converged)) = e.observe_tool(s, &phi, &(m.xd - model_jq)) {
-                    jq += phi * p;
-                    if converged && use_learned {
-                        let with = k.with_tool(&p).kinematics(&m.q, &m.qd);
-                        (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
-                        learned = true;
-                    }
-                }
-            }
-            // The scalar sample is of the Ĵ the law will use (θ̂ then scales it further).
-            let a = e.observe(s, &m.xd, if use_learned { &jq } else { &model_jq });
+            // The scalar sample is of the Ĵ the law uses this step (θ̂ then scales it).
+            let jq = if learned { j_hat * m.qd } else { model_jq };
+            let a = e.observe(s, &m.xd, &jq);
             adapted = a.mode == Relaxation::Adaptive;
             match self.config.law {
                 Law::Paper(_) => relaxation = Some(a.lambda),
@@ -277,6 +275,11 @@ where
                         jdot_qdot_hat *= theta;
                     }
                 }
+            }
+            // Then the learners take this sample, against the model's prediction.
+            e.observe_broyden(s, &model_jq, &m.xd);
+            if let Some((_, phi)) = &tool {
+                e.observe_tool(s, phi, &(m.xd - model_jq));
             }
         }
         let input = LawInput {

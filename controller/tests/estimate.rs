@@ -112,6 +112,35 @@ fn the_estimate_does_not_move_on_an_arm_at_rest() {
 }
 
 #[test]
+fn at_rest_with_a_noisy_joint_velocity_the_excitation_threshold_decides() {
+    // The regressor Ĵ q̇ is itself measured: at rest with σ(q̇) = 1e-2 rad/s its noise floor
+    // |Ĵ σ|² is about 1e-3 (m/s)² on the paper's arm. Below the threshold nothing moves; the
+    // default ε = 1e-4 sits under that floor, and the estimate learns from noise (README:
+    // set `excitation` above the noise floor of Ĵ q̇).
+    let arm = TwoLink::<f64>::paper();
+    let q = SVector::<f64, 2>::new(0.3, 1.2);
+    let j = arm.jacobian(&q) * 0.4;
+    let mut noise = Noise(21);
+    let data: Vec<_> = (0..5000)
+        .map(|_| {
+            let qd = SVector::<f64, 2>::new(noise.next(), noise.next()) * 1e-2 * 3f64.sqrt();
+            let xd = SVector::<f64, 2>::new(noise.next(), noise.next()) * 1e-2 * 3f64.sqrt();
+            (xd, j * qd)
+        })
+        .collect();
+    let above = ScalarRls::try_new(ScalarRlsConfig {
+        excitation: 1e-2,
+        ..ScalarRlsConfig::<f64>::new()
+    })
+    .unwrap();
+    let s = run(&above, &data, |_, _| {});
+    assert_eq!(s.updates, 0);
+    let default = ScalarRls::try_new(ScalarRlsConfig::<f64>::new()).unwrap();
+    let s = run(&default, &data, |_, _| {});
+    assert!(s.updates > 1000, "{} updates", s.updates);
+}
+
+#[test]
 fn with_forgetting_the_estimate_follows_a_tool_picked_up() {
     // k goes from 0.2 to 0.6 at t = 2 s; with μ = 0.99 (~100 updates of memory) the estimate
     // is back within 1e-2 of the new k 1 s later; with μ = 1 it is not.

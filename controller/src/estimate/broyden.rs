@@ -15,8 +15,9 @@
 //! sample); P remembers the directions already taught, so that a direction of motion that
 //! turns slowly (a circle) does not wash out what was learned along the last one. A sample
 //! updates only when |v|² > ε (the excitation test): an arm at rest leaves C where it is. P
-//! is kept symmetric with its trace at most D P₀ (no wind-up of the unexcited directions), and
-//! each entry of C within `max_correction`, so that bad samples cannot make Ĵ_B arbitrary.
+//! is kept symmetric with each direction's variance at most P₀ (no wind-up of the unexcited
+//! directions, no rescaling of the excited ones), and each entry of C within
+//! `max_correction`, so that bad samples cannot make Ĵ_B arbitrary.
 //!
 //! Why C on the left and not an additive D × N correction E (Ĵ + E, the textbook form): the
 //! model's Ĵ(q) carries the configuration dependence, and a correction of the task map is the
@@ -178,12 +179,11 @@ impl<T: Real> Broyden<T> {
         let den = c.forgetting + v.dot(&pv);
         let bound = c.max_correction;
         let e = (s.correction + miss * (pv.transpose() / den)).map(|x| x.max(-bound).min(bound));
-        let mut p = (s.gain - pv * (pv.transpose() / den)) / c.forgetting;
-        p = (p + p.transpose()) * T::lit(0.5);
-        let (trace, top) = (p.trace(), c.p0 * T::lit(D as f64));
-        if trace > top {
-            p *= top / trace;
-        }
+        let p = super::bound_gain(
+            (s.gain - pv * (pv.transpose() / den)) / c.forgetting,
+            c.p0,
+            c.p0 * T::lit(1e-12),
+        );
         if !(e.iter().all(|x| x.is_finite()) && p.iter().all(|x| x.is_finite())) {
             s.refused += 1;
             return false;

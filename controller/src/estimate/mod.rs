@@ -22,6 +22,33 @@ pub use tool::{ToolConfidence, ToolRls, ToolRlsConfig, ToolRlsState};
 use crate::ConfigError;
 use armloop_shared::{Real, SMatrix, SVector};
 
+/// A recursive-least-squares gain P kept symmetric and each direction's variance within
+/// [`floor`, `top`]: where P_ii > top, row and column i are scaled by √(top / P_ii) (S P S
+/// keeps P positive semi-definite and leaves the other directions' information alone). With
+/// forgetting an unexcited direction grows by 1/μ an update; this stops it at the prior's
+/// variance without rescaling the whole matrix, which would stop the excited directions from
+/// forgetting.
+#[inline]
+pub(crate) fn bound_gain<T: Real, const M: usize>(
+    p: SMatrix<T, M, M>,
+    top: T,
+    floor: T,
+) -> SMatrix<T, M, M> {
+    let p = (p + p.transpose()) * T::lit(0.5);
+    let s = SVector::<T, M>::from_fn(|i, _| {
+        if p[(i, i)] > top {
+            (top / p[(i, i)]).sqrt()
+        } else {
+            T::one()
+        }
+    });
+    let mut p = SMatrix::<T, M, M>::from_fn(|i, j| p[(i, j)] * s[i] * s[j]);
+    for i in 0..M {
+        p[(i, i)] = p[(i, i)].max(floor);
+    }
+    p
+}
+
 /// What the controller learns online: the scalar estimate and the relaxation that follows it,
 /// and optionally an unknown tool.
 ///
@@ -144,34 +171,52 @@ impl<T: Real> Estimator<T> {
         }
     }
 
-    /// Takes one sample for the Broyden estimator: the model's prediction Ĵ q̇ and Ẋ.
-    /// Returns the correction C ((I + C) Ĵ is the scalar estimator's model) and whether it has
-    /// converged; None without a Broyden estimator.
+    /// The Broyden correction C learned so far ((I + C) Ĵ) and whether it has converged;
+    /// None without a Broyden estimator.
+    #[inline]
+    pub fn broyden_estimate<const D: usize>(
+        &self,
+        s: &EstimatorState<T, D>,
+    ) -> Option<(SMatrix<T, D, D>, bool)> {
+        let (b, bs) = (self.broyden.as_ref()?, s.broyden.as_ref()?);
+        Some((bs.correction, b.converged(bs)))
+    }
+
+    /// Teaches the Broyden estimator one sample: the model's prediction Ĵ q̇ and Ẋ.
     #[inline]
     pub fn observe_broyden<const D: usize>(
         &self,
         s: &mut EstimatorState<T, D>,
         jq: &SVector<T, D>,
         xd: &SVector<T, D>,
-    ) -> Option<(SMatrix<T, D, D>, bool)> {
-        let (b, bs) = (self.broyden.as_ref()?, s.broyden.as_mut()?);
-        b.update(bs, jq, xd);
-        Some((bs.correction, b.converged(bs)))
+    ) {
+        if let (Some(b), Some(bs)) = (self.broyden.as_ref(), s.broyden.as_mut()) {
+            b.update(bs, jq, xd);
+        }
     }
 
-    /// Takes one sample of the tool: Φ(q, q̇) and what the model missed, Ẋ − Ĵ q̇. Returns
-    /// p̂ (the prediction Ĵ q̇ + Φ p̂ is the scalar estimator's sample) and whether it has
-    /// converged; None without a tool estimator.
+    /// The tool offset p̂ learned so far and whether it has converged; None without a tool
+    /// estimator.
+    #[inline]
+    pub fn tool_estimate<const D: usize>(
+        &self,
+        s: &EstimatorState<T, D>,
+    ) -> Option<(SVector<T, 3>, bool)> {
+        let (t, ts) = (self.tool.as_ref()?, s.tool.as_ref()?);
+        Some((ts.offset, t.confidence(ts).converged))
+    }
+
+    /// Teaches the tool estimator one sample: Φ(q, q̇) and what the model missed, Ẋ − Ĵ q̇.
     #[inline]
     pub fn observe_tool<const D: usize>(
         &self,
         s: &mut EstimatorState<T, D>,
         phi: &SMatrix<T, D, 3>,
         miss: &SVector<T, D>,
-    ) -> Option<(SVector<T, 3>, bool)> {
-        let (tool, ts) = (self.tool.as_ref()?, s.tool.as_mut()?);
-        tool.update(ts, phi, miss);
-        Some((ts.offset, tool.confidence(ts).converged))
+    ) {
+        if let (Some(t), Some(ts)) = (self.tool.as_ref(), s.tool.as_mut()) {
+            t.update(ts, phi, miss);
+        }
     }
 
     /// The estimate in `s`, its confidence and the last λ.

@@ -11,8 +11,9 @@
 //! Three unknowns, D equations a sample: RLS with a forgetting factor μ, one row at a time
 //! (μ applied once a sample), a 3 × 3 gain P. A sample updates only when it is informative,
 //! |Φ|²_F > ε (the tip turns: a translation alone says nothing about a tool); P is kept
-//! symmetric, its trace at most 3 P₀ (no wind-up of the directions the motion does not excite)
-//! and |p̂| at most the configured bound. The residual variance σ̂² gives each axis a standard
+//! symmetric, each direction's variance at most P₀ (no wind-up of the directions the motion
+//! does not excite, and no rescaling of the ones it does) and |p̂| at most the configured
+//! bound. The residual variance σ̂² gives each axis a standard
 //! error √(P_ii σ̂²); the estimate is converged once it has had
 //! [`ToolRlsConfig::min_updates`] updates and every axis the motion has informed (P_ii < P₀/2) is
 //! known to [`ToolRlsConfig::tolerance`]: its standard error, and the prior's remaining pull toward
@@ -185,18 +186,9 @@ impl<T: Real> ToolRls<T> {
             p = (p - k * pf.transpose()) / mu;
             mu = T::one();
         }
-        // Symmetric, its trace bounded (the unexcited directions grow by 1/μ an update), its
-        // diagonal above the floor; the offset within its bound.
-        p = (p + p.transpose()) * T::lit(0.5);
-        let trace = p.trace();
-        let top = c.p0 * T::lit(3.0);
-        if trace > top {
-            p *= top / trace;
-        }
-        let floor = c.p0 * T::lit(P_FLOOR);
-        for i in 0..3 {
-            p[(i, i)] = p[(i, i)].max(floor);
-        }
+        // Each direction's variance within [floor, P₀] (no wind-up of the unexcited ones);
+        // the offset within its bound.
+        p = super::bound_gain(p, c.p0, c.p0 * T::lit(P_FLOOR));
         let n = x.norm();
         if n > c.max_offset {
             x *= c.max_offset / n;
