@@ -114,7 +114,7 @@ fn the_estimate_does_not_move_on_an_arm_at_rest() {
 #[test]
 fn at_rest_with_a_noisy_joint_velocity_the_excitation_threshold_decides() {
     // The regressor Ĵ q̇ is itself measured: at rest with σ(q̇) = 1e-2 rad/s its noise floor
-    // |Ĵ σ|² is about 1e-3 (m/s)² on the paper's arm. Below the threshold nothing moves; the
+    // |Ĵ σ|² is about 9e-4 (m/s)² on the paper's arm at this pose. Below the threshold nothing moves; the
     // default ε = 1e-4 sits under that floor, and the estimate learns from noise (README:
     // set `excitation` above the noise floor of Ĵ q̇).
     let arm = TwoLink::<f64>::paper();

@@ -15,7 +15,7 @@
 //! sample); P remembers the directions already taught, so that a direction of motion that
 //! turns slowly (a circle) does not wash out what was learned along the last one. A sample
 //! updates only when |v|² > ε (the excitation test): an arm at rest leaves C where it is. P
-//! is kept symmetric with each direction's variance at most P₀ (no wind-up of the unexcited
+//! is kept symmetric with each axis' variance at most P₀ (no wind-up of the unexcited
 //! directions, no rescaling of the excited ones), and each entry of C within
 //! `max_correction`, so that bad samples cannot make Ĵ_B arbitrary.
 //!

@@ -22,8 +22,8 @@ pub use tool::{ToolConfidence, ToolRls, ToolRlsConfig, ToolRlsState};
 use crate::ConfigError;
 use armloop_shared::{Real, SMatrix, SVector};
 
-/// A recursive-least-squares gain P kept symmetric and each direction's variance within
-/// [`floor`, `top`]: where P_ii > top, row and column i are scaled by √(top / P_ii) (S P S
+/// A recursive-least-squares gain P kept symmetric and each coordinate axis' variance within
+/// [`floor`, `top`] (any other direction's within M × `top`): where P_ii > top, row and column i are scaled by √(top / P_ii) (S P S
 /// keeps P positive semi-definite and leaves the other directions' information alone). With
 /// forgetting an unexcited direction grows by 1/μ an update; this stops it at the prior's
 /// variance without rescaling the whole matrix, which would stop the excited directions from
@@ -42,7 +42,8 @@ pub(crate) fn bound_gain<T: Real, const M: usize>(
             T::one()
         }
     });
-    let mut p = SMatrix::<T, M, M>::from_fn(|i, j| p[(i, j)] * s[i] * s[j]);
+    // s_i s_j in one product, so that (i, j) and (j, i) round alike: P stays symmetric.
+    let mut p = SMatrix::<T, M, M>::from_fn(|i, j| p[(i, j)] * (s[i] * s[j]));
     for i in 0..M {
         p[(i, i)] = p[(i, i)].max(floor);
     }

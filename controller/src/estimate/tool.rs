@@ -11,8 +11,8 @@
 //! Three unknowns, D equations a sample: RLS with a forgetting factor μ, one row at a time
 //! (μ applied once a sample), a 3 × 3 gain P. A sample updates only when it is informative,
 //! |Φ|²_F > ε (the tip turns: a translation alone says nothing about a tool); P is kept
-//! symmetric, each direction's variance at most P₀ (no wind-up of the directions the motion
-//! does not excite, and no rescaling of the ones it does) and |p̂| at most the configured
+//! symmetric, each axis' variance at most P₀ (no wind-up of the directions the motion does
+//! not excite, and no rescaling of the ones it does) and |p̂| at most the configured
 //! bound. The residual variance σ̂² gives each axis a standard
 //! error √(P_ii σ̂²); the estimate is converged once it has had
 //! [`ToolRlsConfig::min_updates`] updates and every axis the motion has informed (P_ii < P₀/2) is
