@@ -252,8 +252,11 @@ where
                 jdot_qdot_hat += c * jdot_qdot_hat;
                 learned = true;
             }
+            // Φ only where a tool estimator will use it (it costs a kinematics pass).
             let tool = match &self.config.jacobian {
-                JacobianModel::Parametric(k) => Some((k, k.tool_regressor(&m.q, &m.qd))),
+                JacobianModel::Parametric(k) if e.tool.is_some() => {
+                    Some((k, k.tool_regressor(&m.q, &m.qd)))
+                }
                 _ => None,
             };
             if let (Some((k, _)), Some((p, true))) = (&tool, e.tool_estimate(s)) {
