@@ -4,9 +4,9 @@
 //!
 //! `cargo bench --bench step`
 #![allow(missing_docs)]
-use armloop::arms::{self, ArmModel, Arms, Visit};
-use armloop::scenario::{LawKind, Precision};
-use armloop::Scenario;
+use armloop_scenario::build::{self, ArmModel, Arms, Visit};
+use armloop_scenario::Scenario;
+use armloop_scenario::{LawKind, Precision};
 use armloop_shared::{Dynamics, Kinematics, Measurement, Real, SerialArm};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
@@ -29,8 +29,8 @@ fn inputs<A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
 ) -> Vec<Measurement<f64, N, D>> {
-    let mut p = armloop::sim::plant(sc, arms);
-    let mut c = armloop::sim::scenario_controller::<f64, A, N, D>(sc, arms).unwrap();
+    let mut p = armloop_sim::plant(sc, arms);
+    let mut c = armloop_sim::tracking::<f64, A, N, D>(sc, arms).unwrap();
     let mut out = Vec::new();
     for _ in 0..500 {
         let m = p.measure().unwrap();
@@ -80,8 +80,8 @@ fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         } else {
             *arms
         };
-        let ctl = arms::controller::<T, A, N, D>(&s, &a).unwrap();
-        let traj = arms::trajectory::<T, D>(&s);
+        let ctl = build::controller::<T, A, N, D>(&s, &a).unwrap();
+        let traj = build::trajectory::<T, D>(&s);
         let refs: Vec<_> = meas.iter().map(|m| traj.sample(m.t)).collect();
         let mut state = armloop_controller::ControllerState::new();
         let mut i = 0usize;
@@ -154,12 +154,12 @@ impl Visit for Bench<'_> {
         model::<f32, A, N, D>(c, name, &arms.plant.cast_to::<f32>(), &meas);
         controller::<f64, A, N, D>(c, name, sc, &arms, &meas);
         controller::<f32, A, N, D>(c, name, sc, &arms, &meas);
-        let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, &arms).unwrap();
-        let mut plant = armloop::sim::plant(sc, &arms);
+        let mut ctl = armloop_sim::tracking::<f64, A, N, D>(sc, &arms).unwrap();
+        let mut plant = armloop_sim::plant(sc, &arms);
         let m = plant.measure().unwrap();
         let (_, out) = ctl.step(&m, false);
         // The safety layer on the plant's side: G(q) plus the checks and the shaping.
-        let mut guard = armloop::sim::guard(sc, &arms).unwrap();
+        let mut guard = armloop_sim::guard(sc, &arms).unwrap();
         let mut i = 0usize;
         c.bench_function(&format!("safety_step/{name}/f64"), |b| {
             b.iter(|| {
@@ -199,7 +199,7 @@ fn baseline(c: &mut Criterion) {
 fn per_arm(c: &mut Criterion) {
     for (name, path) in ARMS {
         let sc = load(path);
-        arms::dispatch(&sc, Bench(c, name)).unwrap();
+        build::dispatch(&sc, Bench(c, name)).unwrap();
     }
 }
 

@@ -24,8 +24,8 @@ use armloop_controller::{
     ResumeState, Trajectory,
 };
 use armloop_plant::{Divergence, Noise, Plant, PlantConfig};
-use armloop_rt::controller_loop::{ControllerEnd, ControllerLoopConfig, Wait};
-use armloop_rt::link::{ControllerLink, Incoming, LinkError, Monotonic, PlantLink};
+use armloop_rt::controller_loop::{ArmMismatch, ControllerEnd, ControllerLoopConfig, Wait};
+use armloop_rt::link::{ControllerLink, Incoming, LinkError, LinkOp, Monotonic, PlantLink};
 use armloop_rt::plant_loop::{Arm, PlantEnd, PlantLoop, PlantLoopConfig, TickLog};
 use armloop_rt::ring::LogRing;
 use armloop_rt::wait::GuardConfig;
@@ -58,7 +58,9 @@ impl PlantLink for ChannelPlant {
     fn publish(&mut self, state: &PlantState) -> Result<(), LinkError> {
         match self.states.try_send(*state) {
             Ok(()) | Err(TrySendError::Full(_)) => Ok(()),
-            Err(TrySendError::Disconnected(_)) => Err("the controller hung up".into()),
+            Err(TrySendError::Disconnected(_)) => Err(LinkError::Closed {
+                op: LinkOp::Publish,
+            }),
         }
     }
 
@@ -67,7 +69,9 @@ impl PlantLink for ChannelPlant {
             // One controller at the other end of the channel: its sender id is always 1.
             Ok(command) => Ok(Some(Incoming { command, sender: 1 })),
             Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err("the controller hung up".into()),
+            Err(TryRecvError::Disconnected) => Err(LinkError::Closed {
+                op: LinkOp::Receive,
+            }),
         }
     }
 }
@@ -88,14 +92,18 @@ impl ControllerLink for ChannelController {
         match self.states.try_recv() {
             Ok(state) => Ok(Some(state)),
             Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err("the plant hung up".into()),
+            Err(TryRecvError::Disconnected) => Err(LinkError::Closed {
+                op: LinkOp::Receive,
+            }),
         }
     }
 
     fn publish(&mut self, command: &TorqueCommand) -> Result<(), LinkError> {
         match self.commands.try_send(*command) {
             Ok(()) | Err(TrySendError::Full(_)) => Ok(()),
-            Err(TrySendError::Disconnected(_)) => Err("the plant hung up".into()),
+            Err(TrySendError::Disconnected(_)) => Err(LinkError::Closed {
+                op: LinkOp::Publish,
+            }),
         }
     }
 
@@ -105,7 +113,9 @@ impl ControllerLink for ChannelController {
             match self.states.recv_timeout(Duration::from_nanos(timeout_ns)) {
                 Ok(state) => self.waiting = Some(state),
                 Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return Err("the plant hung up".into()),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(LinkError::Closed { op: LinkOp::Block })
+                }
             }
         }
         Ok(())
@@ -133,20 +143,19 @@ impl Arm<2, 2> for SimArm {
 fn control(
     mut link: ChannelController,
     trajectory: Trajectory<f64, 2>,
-) -> Result<ControllerEnd, String> {
-    let law = Law::Paper(PaperLaw::from_k_max(0.9).map_err(|e| e.to_string())?);
+) -> Result<ControllerEnd, Box<dyn std::error::Error + Send + Sync>> {
+    let law = Law::Paper(PaperLaw::from_k_max(0.9)?);
     let controller: Controller<f64, TwoLink<f64>, 2, 2> =
         Controller::try_new(ControllerConfig::new(
             TwoLink::paper(),
             JacobianModel::Scalar { k: 0.6 },
             law,
             Gains::uniform(100.0, 20.0),
-        ))
-        .map_err(|e| e.to_string())?;
+        ))?;
     let mut state = ControllerState::new();
     // The reference clock: the plant keeps it (it pauses during a safe stop) and sends it
     // with each state.
-    let resume = Resume::try_new(1e-3, 0.5).map_err(|e| e.to_string())?;
+    let resume = Resume::try_new(1e-3, 0.5)?;
     let mut clock = ResumeState::<f64, 2>::default();
     let config = ControllerLoopConfig {
         period_ns: PERIOD_NS,
@@ -158,10 +167,11 @@ fn control(
         first_state_timeout_ns: 5_000_000_000,
     };
     let mut s = config.state();
-    let step = |st: &PlantState| -> Result<TorqueCommand, String> {
-        let m = st
-            .measurement::<2, 2>()
-            .ok_or_else(|| "a state of another arm".to_string())?;
+    let step = |st: &PlantState| -> Result<TorqueCommand, ArmMismatch> {
+        let m = st.measurement::<2, 2>().ok_or(ArmMismatch {
+            plant: (u32::from(st.joints), u32::from(st.task), st.arm_id),
+            controller: (2, 2, ARM_ID),
+        })?;
         clock.clock = st.ref_tick;
         let safe_stop = st.flags & PlantState::SAFE_STOP != 0;
         let (reference, paused) =
@@ -195,7 +205,7 @@ fn main() -> ExitCode {
 }
 
 /// Runs both loops; true when the run went as it should.
-fn run() -> Result<bool, String> {
+fn run() -> Result<bool, Box<dyn std::error::Error + Send + Sync>> {
     let arm = TwoLink::<f64>::paper();
     let point = V2::new(0.5, 5.0);
     let trajectory = Trajectory::Hold { point };
@@ -210,8 +220,7 @@ fn run() -> Result<bool, String> {
         torque: V2::repeat(1000.0),
         torque_rate: V2::repeat(100_000.0),
     };
-    let safety = Safety::try_new(SafetyConfig::new(limits, 1e-3, V2::new(200.0, 50.0)))
-        .map_err(|e| e.to_string())?;
+    let safety = Safety::try_new(SafetyConfig::new(limits, 1e-3, V2::new(200.0, 50.0)))?;
     let engine = PlantLoop::try_new(PlantLoopConfig {
         period_ns: PERIOD_NS,
         deadline_ns: PERIOD_NS / 2,
@@ -219,11 +228,10 @@ fn run() -> Result<bool, String> {
         token: TOKEN,
         arm_id: ARM_ID,
         safety,
-        resume: Resume::try_new(1e-3, 0.5).map_err(|e| e.to_string())?,
+        resume: Resume::try_new(1e-3, 0.5)?,
         trajectory,
         guard: GuardConfig::for_period(PERIOD_NS),
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
 
     let (state_tx, state_rx) = mpsc::sync_channel(DEPTH);
     let (command_tx, command_rx) = mpsc::sync_channel(DEPTH);

@@ -37,22 +37,21 @@ fn main() -> ExitCode {
 }
 
 /// Runs 1 s at 1 kHz; returns the final position error of the hand, m.
-fn run() -> Result<f64, String> {
+fn run() -> Result<f64, Box<dyn std::error::Error>> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/panda/panda.urdf");
     let selection = Selection {
         base: "panda_link0".into(),
         tip: "panda_hand".into(),
         ..Selection::default()
     };
-    let arm: Chain<f64, 7> = armloop_urdf::load(&path, &selection)
-        .and_then(|urdf| urdf.chain::<7>(URDF_GRAVITY))
-        .map_err(|e| e.to_string())?;
+    let arm: Chain<f64, 7> =
+        armloop_urdf::load(&path, &selection).and_then(|urdf| urdf.chain::<7>(URDF_GRAVITY))?;
     let ready =
         SVector::<f64, 7>::from_column_slice(&[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
     let target = Kinematics::<f64, 7, 3>::forward_kinematics(&arm, &ready)
         + SVector::<f64, 3>::new(0.05, 0.0, -0.05);
 
-    let law = Law::Paper(PaperLaw::from_k_max(0.9).map_err(|e| e.to_string())?);
+    let law = Law::Paper(PaperLaw::from_k_max(0.9)?);
     let mut config: ControllerConfig<f64, Chain<f64, 7>, 7, 3> = ControllerConfig::new(
         arm,
         JacobianModel::Scalar { k: 0.5 },
@@ -64,7 +63,7 @@ fn run() -> Result<f64, String> {
         kp: SVector::repeat(25.0),
         kv: SVector::repeat(10.0),
     });
-    let controller = Controller::try_new(config).map_err(|e| e.to_string())?;
+    let controller = Controller::try_new(config)?;
     let mut state = ControllerState::new();
     let reference = Trajectory::Hold { point: target }.sample(0.0);
 

@@ -45,22 +45,21 @@ fn main() -> ExitCode {
 }
 
 /// Holds the arm for [`TICKS`] samples; returns the largest and the final position error, m.
-fn run() -> Result<(f64, f64), String> {
+fn run() -> Result<(f64, f64), Box<dyn std::error::Error>> {
     let arm = TwoLink::<f64>::paper();
     let point = SVector::<f64, 2>::new(0.5, 5.0);
     let q0 = arm
         .inverse_kinematics(&point, Elbow::Up)
         .ok_or("the hold point is out of reach")?;
 
-    let law = Law::Paper(PaperLaw::from_k_max(0.9).map_err(|e| e.to_string())?);
+    let law = Law::Paper(PaperLaw::from_k_max(0.9)?);
     let controller: Controller<f64, TwoLink<f64>, 2, 2> =
         Controller::try_new(ControllerConfig::new(
             arm,
             JacobianModel::Scalar { k: 0.6 },
             law,
             Gains::uniform(100.0, 20.0),
-        ))
-        .map_err(|e| e.to_string())?;
+        ))?;
     let mut state = ControllerState::new();
     let reference = Trajectory::Hold { point }.sample(0.0);
 

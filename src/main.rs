@@ -73,8 +73,14 @@ fn main() -> ExitCode {
         Err(e) if !e.use_stderr() => e.exit(),
         Err(e) => {
             eprint!("{}", clap_message(&e));
-            return ExitCode::from(2);
+            return ExitCode::from(commands::BAD_INPUT);
         }
     };
-    commands::run(cli.command)
+    match commands::run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            e.report();
+            ExitCode::from(e.exit_code())
+        }
+    }
 }

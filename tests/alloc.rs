@@ -1,9 +1,9 @@
 //! No heap allocation on the control path: 10⁴ controller steps (each law, f32 and f64) and
 //! 10⁴ plant steps under a counting global allocator, on the paper's arm and on the Panda.
-use armloop::arms::{dispatch, ArmModel, Arms, Visit};
-use armloop::scenario::{LawKind, Precision};
-use armloop::Scenario;
 use armloop_rt::alloc_count::{this_thread as allocations, Counting};
+use armloop_scenario::build::{dispatch, ArmModel, Arms, Visit};
+use armloop_scenario::Scenario;
+use armloop_scenario::{LawKind, Precision};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -40,9 +40,9 @@ fn count<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: us
     arms: &Arms<A, N, D>,
     label: &str,
 ) -> u64 {
-    let mut plant = armloop::sim::plant(sc, arms);
-    let mut ctl = armloop::sim::scenario_controller::<T, A, N, D>(sc, arms).unwrap();
-    let mut guard = armloop::sim::guard(sc, arms).unwrap();
+    let mut plant = armloop_sim::plant(sc, arms);
+    let mut ctl = armloop_sim::tracking::<T, A, N, D>(sc, arms).unwrap();
+    let mut guard = armloop_sim::guard(sc, arms).unwrap();
     // Warm up once: any lazy initialisation happens here, before the loop is measured.
     let m = plant.measure().unwrap();
     let (_, out) = ctl.step(&m, false);
@@ -121,7 +121,7 @@ fn the_tool_and_broyden_estimators_on_the_panda_do_not_allocate() {
         if law == LawKind::Naive {
             let mut short = sc.clone();
             short.duration = 2.0;
-            let log = armloop::sim::simulate(&short).unwrap();
+            let log = armloop_sim::simulate(&short).unwrap();
             let learned = log
                 .rows
                 .iter()
@@ -183,7 +183,8 @@ fn the_estimator_and_adaptive_relaxation_do_not_allocate() {
     fn run<T: armloop_shared::Real>() -> (u64, u64) {
         let sc = scenario("paper", "f64");
         let arm = armloop_shared::TwoLink::<f64>::paper();
-        let mut plant = armloop::sim::plant(&sc, &armloop::arms::two_link_arms(&sc).unwrap());
+        let mut plant =
+            armloop_sim::plant(&sc, &armloop_scenario::build::two_link_arms(&sc).unwrap());
         let rls = ScalarRls::try_new(ScalarRlsConfig::<T>::new()).unwrap();
         let relax = AdaptiveRelaxation::try_new(T::one(), T::lit(0.9), T::lit(0.9)).unwrap();
         let mut s = ScalarRlsState::new(&rls);

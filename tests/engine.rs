@@ -3,14 +3,14 @@
 //! - Bit identity: its log equals `sim`'s, row for row.
 //! - An hour of 1 kHz ticks, time-compressed, through the log ring and the real log writer:
 //!   memory stays bounded, the loop thread never calls the heap, nothing logged is lost.
-use armloop::arms::{dispatch, ArmModel, Arms, Visit};
-use armloop::ipc::plant_proc::{loop_config, write_log, SimArm};
-use armloop::report::{LogSink, Row};
-use armloop::Scenario;
+use armloop_log::{LogSink, Row};
+use armloop_procs::plant::{loop_config, write_log, SimArm};
 use armloop_rt::alloc_count::{this_thread, Counting};
 use armloop_rt::plant_loop::{PlantEnd, TickLog};
 use armloop_rt::ring::LogRing;
 use armloop_rt::testing::{Reply, ScriptedLink, VirtualClock};
+use armloop_scenario::build::{dispatch, ArmModel, Arms, Visit};
+use armloop_scenario::Scenario;
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,8 +33,8 @@ fn link<A: ArmModel<N, D>, const N: usize, const D: usize>(
     arms: &Arms<A, N, D>,
     clock: &VirtualClock,
 ) -> ScriptedLink {
-    let mut ctl = armloop::sim::scenario_controller::<f64, A, N, D>(sc, arms).unwrap();
-    let arm_id = armloop::arms::arm_id::<A, N, D>(&arms.plant);
+    let mut ctl = armloop_sim::tracking::<f64, A, N, D>(sc, arms).unwrap();
+    let arm_id = armloop_scenario::build::arm_id::<A, N, D>(&arms.plant);
     ScriptedLink::new(clock, move |st: &PlantState| {
         let m = st.measurement::<N, D>().unwrap();
         ctl.set_clock(st.ref_tick);
@@ -59,7 +59,7 @@ impl Visit for InProcess {
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
         let mut arm = SimArm {
-            plant: armloop::sim::plant(sc, &arms),
+            plant: armloop_sim::plant(sc, &arms),
             arm: arms.plant,
         };
         let mut s = engine.state();
@@ -70,7 +70,7 @@ impl Visit for InProcess {
         assert_eq!(s.stats.counts.misses, 0);
         let mut rows = Vec::new();
         while let Some(r) = rx.pop() {
-            rows.push(armloop::ipc::plant_proc::row_of(&r));
+            rows.push(armloop_procs::plant::row_of(&r));
         }
         rows
     }
@@ -86,7 +86,7 @@ fn the_engine_in_process_matches_sim_to_the_bit() {
         ),
     ] {
         let engine_rows = dispatch(&sc, InProcess).unwrap();
-        let sim = armloop::sim::simulate(&sc).unwrap();
+        let sim = armloop_sim::simulate(&sc).unwrap();
         assert_eq!(engine_rows.len(), sim.rows.len(), "{what}");
         let first = engine_rows.iter().zip(&sim.rows).position(|(a, b)| a != b);
         assert_eq!(
@@ -109,7 +109,7 @@ impl Visit for Hour<'_> {
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
         let mut arm = SimArm {
-            plant: armloop::sim::plant(sc, &arms),
+            plant: armloop_sim::plant(sc, &arms),
             arm: arms.plant,
         };
         let mut s = engine.state();
@@ -230,7 +230,7 @@ impl Visit for Stalled<'_> {
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
         let mut arm = SimArm {
-            plant: armloop::sim::plant(sc, &arms),
+            plant: armloop_sim::plant(sc, &arms),
             arm: arms.plant,
         };
         let mut s = engine.state();

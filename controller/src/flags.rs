@@ -95,6 +95,8 @@ impl core::fmt::Display for StepError {
     }
 }
 
+impl core::error::Error for StepError {}
+
 /// A configuration value that cannot be used, naming the field and the rule it breaks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ConfigError {
@@ -109,3 +111,5 @@ impl core::fmt::Display for ConfigError {
         write!(f, "{}: {}", self.field, self.reason)
     }
 }
+
+impl core::error::Error for ConfigError {}

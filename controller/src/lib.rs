@@ -14,6 +14,7 @@ pub mod law;
 pub mod paper;
 pub mod resume;
 pub mod safety;
+pub mod tracker;
 pub mod trajectory;
 
 pub use computed_torque::ComputedTorque;
@@ -25,4 +26,5 @@ pub use jacobian_error::JacobianModel;
 pub use law::{ControlLaw, Law, LawInput};
 pub use paper::PaperLaw;
 pub use resume::{Resume, ResumeState};
+pub use tracker::{Tracker, TrackerState};
 pub use trajectory::{Reference, Trajectory};

@@ -1,6 +1,7 @@
 #![no_main]
+//! libFuzzer target: any bytes through `armloop_fuzz::log_text`.
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    armloop::fuzz::log_text(data);
+    armloop_fuzz::log_text(data);
 });

@@ -1,6 +1,7 @@
 #![no_main]
+//! libFuzzer target: any bytes through `armloop_fuzz::message`.
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    armloop::fuzz::message(data);
+    armloop_fuzz::message(data);
 });

@@ -4,7 +4,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Some(src) = armloop::fuzz::urdf_text(data) {
+    if let Some(src) = armloop_fuzz::urdf_text(data) {
         let file = syn::parse_file(&src).expect("generated source parses");
         let items: Vec<String> = file
             .items
@@ -17,7 +17,17 @@ fuzz_target!(|data: &[u8]| {
             .collect();
         assert_eq!(
             items,
-            ["use", "SOURCE", "ROBOT", "BASE", "TIP_LINK", "JOINT_NAMES", "JOINTS", "TIP", "GRAVITY"]
+            [
+                "use",
+                "SOURCE",
+                "ROBOT",
+                "BASE",
+                "TIP_LINK",
+                "JOINT_NAMES",
+                "JOINTS",
+                "TIP",
+                "GRAVITY"
+            ]
         );
     }
 });

@@ -3,7 +3,7 @@
 
 pub mod socket;
 
-use armloop_rt::link::{ControllerLink, Incoming, LinkError, PlantLink};
+use armloop_rt::link::{ControllerLink, Incoming, LinkError, LinkOp, PlantLink};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -19,11 +19,10 @@ pub const TOKEN_ENV: &str = "ARMLOOP_RUN_TOKEN";
 /// The run's token from [`TOKEN_ENV`], hexadecimal (0 when unset: a plant and a controller
 /// started by hand without it still match each other); a value that is not hexadecimal is an
 /// error.
-pub fn run_token_from_env() -> Result<u64, String> {
+pub fn run_token_from_env() -> Result<u64, IpcError> {
     match std::env::var(TOKEN_ENV) {
         Err(_) => Ok(0),
-        Ok(v) => u64::from_str_radix(v.trim(), 16)
-            .map_err(|e| format!("{TOKEN_ENV}: `{v}` is not a 64-bit hexadecimal token ({e})")),
+        Ok(v) => u64::from_str_radix(v.trim(), 16).map_err(|_| IpcError::Token(v)),
     }
 }
 
@@ -41,11 +40,132 @@ pub fn new_run_token() -> u64 {
     x.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1
 }
 
-/// An error of the IPC layer, as text for the report.
-pub type IpcError = String;
+/// Why a transport could not be set up.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum IpcError {
+    /// [`TOKEN_ENV`] holds this, which is not a 64-bit hexadecimal token.
+    Token(String),
+    /// An iceoryx2 call failed: what it was making, and iceoryx2's error.
+    Iceoryx2 {
+        /// What it was making (`state service`, `command publisher`).
+        what: &'static str,
+        /// iceoryx2's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A socket call failed.
+    Socket {
+        /// What it was doing (`bind`, `connect`, `recv`).
+        what: &'static str,
+        /// The address or path.
+        addr: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// No peer came: `no controller said hello`, `no plant answered`.
+    NoPeer {
+        /// Who did not come.
+        what: &'static str,
+        /// Where it was looked for.
+        addr: String,
+        /// How long, s.
+        waited_s: f64,
+    },
+    /// A signal stopped the wait for the peer.
+    Interrupted {
+        /// What was waited for (`a controller connected`, `the plant started`).
+        before: &'static str,
+    },
+    /// A socket was asked for the iceoryx2 transport.
+    NotASocket,
+}
 
-fn e<E: std::fmt::Display>(what: &str) -> impl FnOnce(E) -> IpcError + '_ {
-    move |err| format!("{what}: {err}")
+impl std::fmt::Display for IpcError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Token(v) => write!(
+                f,
+                "{TOKEN_ENV}: {:?} is not a 64-bit hexadecimal token",
+                v.chars().take(40).collect::<String>()
+            ),
+            Self::Iceoryx2 { what, source } => write!(f, "{what}: {source}"),
+            Self::Socket { what, addr, source } => write!(f, "{what} {addr}: {source}"),
+            Self::NoPeer {
+                what,
+                addr,
+                waited_s,
+            } => write!(f, "{what} on {addr} within {waited_s} s"),
+            Self::Interrupted { before } => {
+                write!(f, "interrupted by a signal before {before}")
+            }
+            Self::NotASocket => write!(f, "iceoryx2 is not a socket"),
+        }
+    }
+}
+
+impl std::error::Error for IpcError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Iceoryx2 { source, .. } => Some(source.as_ref()),
+            Self::Socket { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+fn e<E: std::error::Error + Send + Sync + 'static>(
+    what: &'static str,
+) -> impl FnOnce(E) -> IpcError {
+    move |err| IpcError::Iceoryx2 {
+        what,
+        source: Box::new(err),
+    }
+}
+
+/// iceoryx2's errors on the loop's path, named without allocating.
+fn loan_cause(e: iceoryx2::port::LoanError) -> &'static str {
+    use iceoryx2::port::LoanError::*;
+    match e {
+        OutOfMemory => "iceoryx2 LoanError::OutOfMemory",
+        ExceedsMaxLoans => "iceoryx2 LoanError::ExceedsMaxLoans",
+        ExceedsMaxLoanSize => "iceoryx2 LoanError::ExceedsMaxLoanSize",
+        InternalFailure => "iceoryx2 LoanError::InternalFailure",
+    }
+}
+
+fn send_cause(e: iceoryx2::port::SendError) -> &'static str {
+    use iceoryx2::port::SendError::*;
+    match e {
+        ConnectionBrokenSinceSenderNoLongerExists => {
+            "iceoryx2 SendError::ConnectionBrokenSinceSenderNoLongerExists"
+        }
+        ConnectionCorrupted => "iceoryx2 SendError::ConnectionCorrupted",
+        LoanError(l) => loan_cause(l),
+        ConnectionError(_) => "iceoryx2 SendError::ConnectionError",
+        UnableToDeliver => "iceoryx2 SendError::UnableToDeliver",
+        InternalError => "iceoryx2 SendError::InternalError",
+    }
+}
+
+fn receive_cause(e: iceoryx2::port::ReceiveError) -> &'static str {
+    use iceoryx2::port::ReceiveError::*;
+    match e {
+        ExceedsMaxBorrows => "iceoryx2 ReceiveError::ExceedsMaxBorrows",
+        ConnectionFailure(_) => "iceoryx2 ReceiveError::ConnectionFailure",
+    }
+}
+
+fn wait_cause(e: iceoryx2::port::listener::ListenerWaitError) -> &'static str {
+    use iceoryx2::port::listener::ListenerWaitError::*;
+    match e {
+        ContractViolation => "iceoryx2 ListenerWaitError::ContractViolation",
+        InternalFailure => "iceoryx2 ListenerWaitError::InternalFailure",
+        InterruptSignal => "iceoryx2 ListenerWaitError::InterruptSignal",
+    }
+}
+
+fn link(op: LinkOp, cause: &'static str) -> LinkError {
+    LinkError::Transport { op, cause }
 }
 
 /// Removes the resources of nodes whose process died without cleaning up; returns how many.
@@ -63,18 +183,71 @@ pub fn cleanup_dead_nodes() -> usize {
     removed
 }
 
-/// What a loop process opens at start: its node and the run's services. Real-time settings
-/// are applied later, by the loop thread itself, once its helper threads exist (so that they
-/// do not inherit them).
-pub fn start(who: &str, prefix: &str) -> Result<(Node<ipc::Service>, Services), IpcError> {
-    cleanup_dead_nodes();
-    let node = node(&format!("armloop-{who}"))?;
-    let services = Services::open(&node, prefix)?;
-    Ok((node, services))
+/// A process's place in a run over iceoryx2: its node and the run's three services. iceoryx2's
+/// own types stay inside; what leaves is the ports, as the engine's links.
+pub struct Session {
+    // Dropped before the node that made them (fields drop in order).
+    services: Services,
+    _node: Node<ipc::Service>,
 }
 
-/// A new node.
-pub fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
+impl Session {
+    /// What a loop process opens at start: the resources of dead nodes removed, then its
+    /// node (`armloop-{who}`) and the services of `prefix`. Real-time settings are applied
+    /// later, by the loop thread itself, once its helper threads exist (so that they do not
+    /// inherit them).
+    pub fn start(who: &str, prefix: &str) -> Result<Self, IpcError> {
+        cleanup_dead_nodes();
+        Self::join(who, prefix)
+    }
+
+    /// The node and the services of `prefix`, leaving dead nodes alone (an observer's view).
+    pub fn join(who: &str, prefix: &str) -> Result<Self, IpcError> {
+        let node = node(&format!("armloop-{who}"))?;
+        let services = Services::open(&node, prefix)?;
+        Ok(Self {
+            services,
+            _node: node,
+        })
+    }
+
+    /// The plant's ports.
+    pub fn plant_ports(&self) -> Result<PlantPorts, IpcError> {
+        self.services.plant_ports()
+    }
+
+    /// The controller's ports, retried for up to `patience` while the ports of a dead
+    /// controller still hold the one place each service has.
+    pub fn controller_ports_within(
+        &self,
+        patience: std::time::Duration,
+        listen: bool,
+    ) -> Result<ControllerPorts, IpcError> {
+        self.services.controller_ports_within(patience, listen)
+    }
+
+    /// The controller's ports; the wake-up listener only for the `event` wait (`listen`).
+    pub fn controller_ports(&self, listen: bool) -> Result<ControllerPorts, IpcError> {
+        self.services.controller_ports(listen)
+    }
+
+    /// Whether a plant is connected.
+    pub fn plant_connected(&self) -> bool {
+        self.services.plant_connected()
+    }
+
+    /// Whether a controller is connected.
+    pub fn controller_connected(&self) -> bool {
+        self.services.controller_connected()
+    }
+
+    /// The plant's link over `ports`, once the controller has connected ([`IoxPlant`]).
+    pub fn plant_link(&self, ports: PlantPorts) -> IoxPlant {
+        IoxPlant::new(ports, &self.services)
+    }
+}
+
+fn node(name: &str) -> Result<Node<ipc::Service>, IpcError> {
     iceoryx2::prelude::set_log_level(LogLevel::Error);
     let name = NodeName::new(name).map_err(e("node name"))?;
     NodeBuilder::new()
@@ -92,18 +265,18 @@ type StateService = PubSubFactory<ipc::Service, PlantState, ()>;
 type CommandService = PubSubFactory<ipc::Service, TorqueCommand, ()>;
 
 /// The three services of a run, opened or created with the same settings by both sides.
-pub struct Services {
+struct Services {
     /// Plant → controller states.
-    pub state: StateService,
+    state: StateService,
     /// Controller → plant commands.
-    pub command: CommandService,
+    command: CommandService,
     /// The plant's wake-up event.
-    pub wake: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
+    wake: iceoryx2::service::port_factory::event::PortFactory<ipc::Service>,
 }
 
 impl Services {
     /// Opens or creates the services of `prefix`.
-    pub fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, IpcError> {
+    fn open(node: &Node<ipc::Service>, prefix: &str) -> Result<Self, IpcError> {
         // One publisher per direction: a second process cannot publish into a run (its
         // publisher is refused), and dead nodes' ports are removed before a run starts.
         let state = node
@@ -139,7 +312,7 @@ impl Services {
     }
 
     /// The plant's ports.
-    pub fn plant_ports(&self) -> Result<PlantPorts, IpcError> {
+    fn plant_ports(&self) -> Result<PlantPorts, IpcError> {
         Ok(PlantPorts {
             state: self
                 .state
@@ -162,7 +335,7 @@ impl Services {
     /// The controller's ports, retried for up to `patience` while the ports of a dead
     /// controller still hold the one place each service has (they are removed by
     /// [`cleanup_dead_nodes`], which each retry calls).
-    pub fn controller_ports_within(
+    fn controller_ports_within(
         &self,
         patience: std::time::Duration,
         listen: bool,
@@ -182,7 +355,7 @@ impl Services {
 
     /// The controller's ports; the wake-up listener only for the `event` wait (`listen`), and
     /// first, so that a plant that sees the controller connected also sees its listener.
-    pub fn controller_ports(&self, listen: bool) -> Result<ControllerPorts, IpcError> {
+    fn controller_ports(&self, listen: bool) -> Result<ControllerPorts, IpcError> {
         let wake = if listen {
             Some(
                 self.wake
@@ -209,12 +382,12 @@ impl Services {
     }
 
     /// Whether a plant is connected: a state publisher exists.
-    pub fn plant_connected(&self) -> bool {
+    fn plant_connected(&self) -> bool {
         self.state.dynamic_config().number_of_publishers() > 0
     }
 
     /// Whether a controller is connected: a state subscriber and a command publisher exist.
-    pub fn controller_connected(&self) -> bool {
+    fn controller_connected(&self) -> bool {
         self.state.dynamic_config().number_of_subscribers() > 0
             && self.command.dynamic_config().number_of_publishers() > 0
     }
@@ -223,11 +396,11 @@ impl Services {
 /// What the plant holds.
 pub struct PlantPorts {
     /// Publishes states.
-    pub state: Publisher<ipc::Service, PlantState, ()>,
+    state: Publisher<ipc::Service, PlantState, ()>,
     /// Receives commands.
-    pub command: Subscriber<ipc::Service, TorqueCommand, ()>,
+    command: Subscriber<ipc::Service, TorqueCommand, ()>,
     /// Wakes the controller.
-    pub wake: Notifier<ipc::Service>,
+    wake: Notifier<ipc::Service>,
 }
 
 /// The plant's side of the loop over iceoryx2 ([`PlantLink`]): states through a loan
@@ -243,7 +416,7 @@ pub struct IoxPlant {
 
 impl IoxPlant {
     /// The link over `ports` of `services`, once the controller has connected.
-    pub fn new(ports: PlantPorts, services: &Services) -> Self {
+    fn new(ports: PlantPorts, services: &Services) -> Self {
         Self {
             ports,
             notify: services.wake.dynamic_config().number_of_listeners() > 0,
@@ -254,8 +427,15 @@ impl IoxPlant {
 impl PlantLink for IoxPlant {
     #[inline]
     fn publish(&mut self, s: &PlantState) -> Result<(), LinkError> {
-        let sample = self.ports.state.loan_uninit().map_err(e("loan"))?;
-        sample.write_payload(*s).send().map_err(e("send"))?;
+        let sample = self
+            .ports
+            .state
+            .loan_uninit()
+            .map_err(|e| link(LinkOp::Publish, loan_cause(e)))?;
+        sample
+            .write_payload(*s)
+            .send()
+            .map_err(|e| link(LinkOp::Publish, send_cause(e)))?;
         if self.notify {
             // A dropped notification is harmless: the controller drains by sequence number.
             let _ = self.ports.wake.notify();
@@ -269,7 +449,7 @@ impl PlantLink for IoxPlant {
             .ports
             .command
             .receive()
-            .map_err(e("receive"))?
+            .map_err(|e| link(LinkOp::Receive, receive_cause(e)))?
             .map(|c| Incoming {
                 command: *c,
                 sender: c.header().publisher_id().value(),
@@ -277,33 +457,43 @@ impl PlantLink for IoxPlant {
     }
 }
 
-/// What the controller holds.
+/// What the controller holds: its link ([`ControllerLink`]).
 pub struct ControllerPorts {
     /// Receives states.
-    pub state: Subscriber<ipc::Service, PlantState, ()>,
+    state: Subscriber<ipc::Service, PlantState, ()>,
     /// Publishes commands.
-    pub command: Publisher<ipc::Service, TorqueCommand, ()>,
+    command: Publisher<ipc::Service, TorqueCommand, ()>,
     /// Woken by the plant (the `event` wait only).
-    pub wake: Option<Listener<ipc::Service>>,
+    wake: Option<Listener<ipc::Service>>,
 }
 
 impl ControllerLink for ControllerPorts {
     #[inline]
     fn receive(&mut self) -> Result<Option<PlantState>, LinkError> {
-        Ok(self.state.receive().map_err(e("receive"))?.map(|s| *s))
+        Ok(self
+            .state
+            .receive()
+            .map_err(|e| link(LinkOp::Receive, receive_cause(e)))?
+            .map(|s| *s))
     }
 
     #[inline]
     fn publish(&mut self, c: &TorqueCommand) -> Result<(), LinkError> {
-        let sample = self.command.loan_uninit().map_err(e("loan"))?;
-        sample.write_payload(*c).send().map_err(e("send"))?;
+        let sample = self
+            .command
+            .loan_uninit()
+            .map_err(|e| link(LinkOp::Publish, loan_cause(e)))?;
+        sample
+            .write_payload(*c)
+            .send()
+            .map_err(|e| link(LinkOp::Publish, send_cause(e)))?;
         Ok(())
     }
 
     fn block(&mut self, timeout_ns: u64) -> Result<(), LinkError> {
         if let Some(w) = &self.wake {
             w.timed_wait(|_| {}, std::time::Duration::from_nanos(timeout_ns))
-                .map_err(e("wait"))?;
+                .map_err(|e| link(LinkOp::Block, wait_cause(e)))?;
         }
         Ok(())
     }

@@ -11,7 +11,8 @@
 //! a hello (a command whose sequence is `u64::MAX`, with the run's token) every 5 ms until the
 //! first state arrives; the plant starts its loop at the first hello and its link discards
 //! later ones.
-use armloop_rt::link::{ControllerLink, Incoming, LinkError, PlantLink};
+use crate::IpcError;
+use armloop_rt::link::{ControllerLink, Incoming, LinkError, LinkOp, PlantLink};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use serde::{Deserialize, Serialize};
 use std::io::ErrorKind;
@@ -32,14 +33,22 @@ pub enum Transport {
 }
 
 impl core::str::FromStr for Transport {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = armloop_rt::UnknownChoice;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "iceoryx2" => Ok(Self::Iceoryx2),
             "udp" => Ok(Self::Udp),
             "unix" => Ok(Self::Unix),
-            _ => Err(format!("`{s}`: expected iceoryx2, udp or unix")),
+            _ => Err(armloop_rt::UnknownChoice::new(s, "iceoryx2, udp or unix")),
         }
+    }
+}
+
+fn socket_error<'a>(what: &'static str, addr: &'a str) -> impl Fn(std::io::Error) -> IpcError + 'a {
+    move |source| IpcError::Socket {
+        what,
+        addr: addr.to_string(),
+        source,
     }
 }
 
@@ -64,22 +73,23 @@ impl Drop for Socket {
 
 impl Socket {
     /// Binds `bind` and connects to `peer` (UDP: `host:port`; Unix: socket paths).
-    pub fn open(kind: Transport, bind: &str, peer: &str) -> Result<Self, String> {
+    pub fn open(kind: Transport, bind: &str, peer: &str) -> Result<Self, IpcError> {
         let s = match kind {
             Transport::Udp => {
-                let s = UdpSocket::bind(bind).map_err(|e| format!("bind {bind}: {e}"))?;
-                s.connect(peer)
-                    .map_err(|e| format!("connect {peer}: {e}"))?;
-                s.set_nonblocking(true).map_err(|e| e.to_string())?;
+                let s = UdpSocket::bind(bind).map_err(socket_error("bind", bind))?;
+                s.connect(peer).map_err(socket_error("connect", peer))?;
+                s.set_nonblocking(true)
+                    .map_err(socket_error("set non-blocking", bind))?;
                 Socket::Udp(s)
             }
             Transport::Unix => {
                 let _ = std::fs::remove_file(bind);
-                let s = UnixDatagram::bind(bind).map_err(|e| format!("bind {bind}: {e}"))?;
-                s.set_nonblocking(true).map_err(|e| e.to_string())?;
+                let s = UnixDatagram::bind(bind).map_err(socket_error("bind", bind))?;
+                s.set_nonblocking(true)
+                    .map_err(socket_error("set non-blocking", bind))?;
                 Socket::Unix(s, bind.into())
             }
-            Transport::Iceoryx2 => return Err("iceoryx2 is not a socket".into()),
+            Transport::Iceoryx2 => return Err(IpcError::NotASocket),
         };
         Ok(s)
     }
@@ -120,7 +130,7 @@ impl Socket {
             {
                 Ok(())
             }
-            Err(e) => Err(format!("send: {e}")),
+            Err(e) => Err(LinkError::os(LinkOp::Publish, &e)),
         }
     }
 
@@ -164,26 +174,35 @@ pub struct SocketPlant {
 
 impl SocketPlant {
     /// Waits up to `timeout_s` for the controller's hello with `token`; then the link.
-    pub fn connect(socket: Socket, peer: &str, token: u64, timeout_s: f64) -> Result<Self, String> {
+    pub fn connect(
+        socket: Socket,
+        peer: &str,
+        token: u64,
+        timeout_s: f64,
+    ) -> Result<Self, IpcError> {
         let deadline = armloop_rt::os::now_ns() + (timeout_s * 1e9) as u64;
         let mut buf = [0u8; TorqueCommand::WIRE_BYTES + 1];
         loop {
             if armloop_rt::os::stop_requested() {
-                return Err("interrupted by a signal before a controller connected".into());
+                return Err(IpcError::Interrupted {
+                    before: "a controller connected",
+                });
             }
             if armloop_rt::os::now_ns() > deadline {
-                return Err(format!(
-                    "no controller said hello on {peer} within {timeout_s} s"
-                ));
+                return Err(IpcError::NoPeer {
+                    what: "no controller said hello",
+                    addr: peer.to_string(),
+                    waited_s: timeout_s,
+                });
             }
             let _ = socket.ensure_connected(peer);
-            if let Some(n) = socket.recv(&mut buf).map_err(|e| format!("recv: {e}"))? {
+            if let Some(n) = socket.recv(&mut buf).map_err(socket_error("recv", peer))? {
                 if TorqueCommand::from_le_bytes(&buf[..n])
                     .is_some_and(|c| c.seq == HELLO && c.token == token)
                 {
                     socket
                         .ensure_connected(peer)
-                        .map_err(|e| format!("connect {peer}: {e}"))?;
+                        .map_err(socket_error("connect", peer))?;
                     return Ok(Self { socket, buf });
                 }
             }
@@ -204,7 +223,7 @@ impl PlantLink for SocketPlant {
             let Some(n) = self
                 .socket
                 .recv(&mut self.buf)
-                .map_err(|e| format!("recv: {e}"))?
+                .map_err(|e| LinkError::os(LinkOp::Receive, &e))?
             else {
                 return Ok(None);
             };
@@ -229,7 +248,12 @@ pub struct SocketController {
 impl SocketController {
     /// Says hello every 5 ms until the plant's first state arrives (up to `timeout_s`); then
     /// the link, with that state waiting in it.
-    pub fn connect(socket: Socket, peer: &str, token: u64, timeout_s: f64) -> Result<Self, String> {
+    pub fn connect(
+        socket: Socket,
+        peer: &str,
+        token: u64,
+        timeout_s: f64,
+    ) -> Result<Self, IpcError> {
         let deadline = armloop_rt::os::now_ns() + (timeout_s * 1e9) as u64;
         let hello = TorqueCommand {
             seq: HELLO,
@@ -240,16 +264,22 @@ impl SocketController {
         let mut buf = [0u8; PlantState::WIRE_BYTES + 1];
         loop {
             if armloop_rt::os::stop_requested() {
-                return Err("interrupted by a signal before the plant started".into());
+                return Err(IpcError::Interrupted {
+                    before: "the plant started",
+                });
             }
             if armloop_rt::os::now_ns() > deadline {
-                return Err(format!("no plant answered on {peer} within {timeout_s} s"));
+                return Err(IpcError::NoPeer {
+                    what: "no plant answered",
+                    addr: peer.to_string(),
+                    waited_s: timeout_s,
+                });
             }
             if socket.ensure_connected(peer).is_ok() {
                 let _ = socket.send(&hello);
             }
             let _ = armloop_rt::os::wait_readable(socket.fd(), 5_000_000);
-            if let Some(n) = socket.recv(&mut buf).map_err(|e| format!("recv: {e}"))? {
+            if let Some(n) = socket.recv(&mut buf).map_err(socket_error("recv", peer))? {
                 if let Some(s) = PlantState::from_le_bytes(&buf[..n]) {
                     return Ok(Self {
                         socket,
@@ -272,7 +302,7 @@ impl ControllerLink for SocketController {
             let Some(n) = self
                 .socket
                 .recv(&mut self.buf)
-                .map_err(|e| format!("recv: {e}"))?
+                .map_err(|e| LinkError::os(LinkOp::Receive, &e))?
             else {
                 return Ok(None);
             };
@@ -290,6 +320,6 @@ impl ControllerLink for SocketController {
     fn block(&mut self, timeout_ns: u64) -> Result<(), LinkError> {
         armloop_rt::os::wait_readable(self.socket.fd(), timeout_ns)
             .map(|_| ())
-            .map_err(|e| format!("poll: {e}"))
+            .map_err(|e| LinkError::os(LinkOp::Block, &e))
     }
 }

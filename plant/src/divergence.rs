@@ -20,3 +20,5 @@ impl core::fmt::Display for Divergence {
         )
     }
 }
+
+impl core::error::Error for Divergence {}

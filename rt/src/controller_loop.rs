@@ -19,7 +19,7 @@
 //! stalled controller also finds the plant further ahead than a period a state: the states
 //! it may take run ahead of the last one by the time since it was taken, plus the margin.
 use crate::alloc_count;
-use crate::link::{Clock, ControllerLink};
+use crate::link::{Clock, ControllerLink, LinkError};
 use crate::timing::Latency;
 use crate::wait::{Guard, GuardConfig};
 use armloop_shared::msg::{PlantState, TorqueCommand};
@@ -38,16 +38,39 @@ pub enum Wait {
 }
 
 impl core::str::FromStr for Wait {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = crate::UnknownChoice;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "event" => Ok(Self::Event),
             "poll" => Ok(Self::Poll),
             "hybrid" => Ok(Self::Hybrid),
-            _ => Err(format!("`{s}`: expected event, poll or hybrid")),
+            _ => Err(crate::UnknownChoice::new(s, "event, poll or hybrid")),
         }
     }
 }
+
+/// A state of another arm than the controller's: the plant's shape and id, and the
+/// controller's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ArmMismatch {
+    /// The plant's joints, task dimensions and arm id.
+    pub plant: (u32, u32, u64),
+    /// The controller's.
+    pub controller: (u32, u32, u64),
+}
+
+impl core::fmt::Display for ArmMismatch {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let ((pn, pd, pid), (cn, cd, cid)) = (self.plant, self.controller);
+        write!(
+            f,
+            "the plant runs another arm (N = {pn}, D = {pd}, arm id {pid:016x}) than this \
+             controller (N = {cn}, D = {cd}, arm id {cid:016x}): refusing to control it"
+        )
+    }
+}
+
+impl core::error::Error for ArmMismatch {}
 
 /// States the controller dropped.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
@@ -151,7 +174,7 @@ pub struct ControllerLoopState {
 pub const UNSTEPPED_RANGES: usize = 1000;
 
 /// How a controller loop ended.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControllerEnd {
     /// The plant sent its END state.
     PlantEnded,
@@ -160,10 +183,10 @@ pub enum ControllerEnd {
     PlantGone(Option<u64>),
     /// `stop()` asked for the end.
     Interrupted,
-    /// The step refused a state (another arm): the reason.
-    Refused(String),
+    /// The step refused a state of another arm.
+    Refused(ArmMismatch),
     /// The transport failed.
-    Link(String),
+    Link(LinkError),
 }
 
 impl ControllerLoopConfig {
@@ -207,7 +230,7 @@ impl ControllerLoopConfig {
         s: &mut ControllerLoopState,
         link: &mut L,
         clock: &mut C,
-        mut step: impl FnMut(&PlantState) -> Result<TorqueCommand, String>,
+        mut step: impl FnMut(&PlantState) -> Result<TorqueCommand, ArmMismatch>,
         stop: &dyn Fn() -> bool,
     ) -> ControllerEnd {
         // A live plant sends one state a period: more than a timeout's worth ahead of the last

@@ -39,6 +39,34 @@ pub struct FloorReport {
     pub buckets: Vec<(f64, u64)>,
 }
 
+/// Why a floor measurement failed.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum FloorError {
+    /// A real-time setting refused under `strict`.
+    Setting(os::SettingError),
+    /// A sleeper thread panicked.
+    Panicked,
+}
+
+impl std::fmt::Display for FloorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Setting(e) => write!(f, "{e}"),
+            Self::Panicked => write!(f, "a floor thread panicked"),
+        }
+    }
+}
+
+impl std::error::Error for FloorError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Setting(e) => Some(e),
+            Self::Panicked => None,
+        }
+    }
+}
+
 /// One sleeper's lateness per slot, its warnings and its timer slack.
 type Sleeper = (Vec<u64>, Vec<String>, u64, String);
 
@@ -49,7 +77,7 @@ pub fn floor(
     seconds: f64,
     threshold_ns: u64,
     rt: &RtOptions,
-) -> Result<FloorReport, String> {
+) -> Result<FloorReport, FloorError> {
     floor_on(&[*rt], period_ns, seconds, threshold_ns)
 }
 
@@ -60,16 +88,16 @@ pub fn floor_on(
     period_ns: u64,
     seconds: f64,
     threshold_ns: u64,
-) -> Result<FloorReport, String> {
+) -> Result<FloorReport, FloorError> {
     let period_ns = period_ns.max(1);
     let n = (seconds * 1e9 / period_ns as f64) as usize;
     let start = now_ns() + 20_000_000;
-    let runs: Vec<Result<Sleeper, String>> = std::thread::scope(|s| {
+    let runs: Vec<Result<Sleeper, FloorError>> = std::thread::scope(|s| {
         let handles: Vec<_> = threads
             .iter()
             .map(|rt| {
                 s.spawn(move || {
-                    let warnings = os::apply(rt)?;
+                    let warnings = os::apply(rt).map_err(FloorError::Setting)?;
                     let slack = os::timer_slack();
                     let applied = os::applied();
                     // u64::MAX marks a slot overslept by a wake-up later than a whole period:
@@ -92,10 +120,7 @@ pub fn floor_on(
             .collect();
         handles
             .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err("floor thread panicked".into()))
-            })
+            .map(|h| h.join().unwrap_or(Err(FloorError::Panicked)))
             .collect()
     });
     let mut per = Vec::new();

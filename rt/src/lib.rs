@@ -18,3 +18,30 @@ pub mod ring;
 pub mod testing;
 pub mod timing;
 pub mod wait;
+
+/// A name given for a choice (a wait strategy, a transport) that is none of its names.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownChoice {
+    /// What was given.
+    pub given: String,
+    /// The names it may be (`event, poll or hybrid`).
+    pub expected: &'static str,
+}
+
+impl UnknownChoice {
+    /// `given` is none of `expected`.
+    pub fn new(given: &str, expected: &'static str) -> Self {
+        Self {
+            given: given.to_string(),
+            expected,
+        }
+    }
+}
+
+impl core::fmt::Display for UnknownChoice {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "`{}`: expected {}", self.given, self.expected)
+    }
+}
+
+impl core::error::Error for UnknownChoice {}

@@ -9,8 +9,81 @@
 //! The same test body runs on every real transport (`tests/ipc.rs`).
 use armloop_shared::msg::{PlantState, TorqueCommand};
 
-/// A transport's error, as one line for the report.
-pub type LinkError = String;
+/// What a link was doing when it failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinkOp {
+    /// Sending a state or a command.
+    Publish,
+    /// Taking the next message.
+    Receive,
+    /// Waiting for a message (the `event` wait).
+    Block,
+}
+
+impl LinkOp {
+    /// The operation's name: `publish`, `receive`, `block`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Publish => "publish",
+            Self::Receive => "receive",
+            Self::Block => "block",
+        }
+    }
+}
+
+/// A transport's error. `Copy`, made without allocating: the loops return it from the
+/// real-time path, and the report prints it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LinkError {
+    /// A system call failed with this `errno`.
+    Os {
+        /// What the link was doing.
+        op: LinkOp,
+        /// The error number.
+        errno: i32,
+    },
+    /// The transport refused: its error, by the name the transport gives it
+    /// (`iceoryx2 LoanError::ExceedsMaxLoans`).
+    Transport {
+        /// What the link was doing.
+        op: LinkOp,
+        /// The transport's error.
+        cause: &'static str,
+    },
+    /// The other side is gone (a closed channel).
+    Closed {
+        /// What the link was doing.
+        op: LinkOp,
+    },
+}
+
+impl LinkError {
+    /// The error of an I/O call (its `errno`; 0 where it has none).
+    pub fn os(op: LinkOp, e: &std::io::Error) -> Self {
+        Self::Os {
+            op,
+            errno: e.raw_os_error().unwrap_or(0),
+        }
+    }
+}
+
+impl core::fmt::Display for LinkError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Self::Os { op, errno } => write!(
+                f,
+                "{}: {}",
+                op.name(),
+                std::io::Error::from_raw_os_error(errno)
+            ),
+            Self::Transport { op, cause } => write!(f, "{}: {cause}", op.name()),
+            Self::Closed { op } => write!(f, "{}: the other side is gone", op.name()),
+        }
+    }
+}
+
+impl core::error::Error for LinkError {}
 
 /// A command as it arrived, with the identity of its sender.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -93,17 +93,41 @@ impl RtOptions {
     }
 }
 
-fn outcome(what: &str, r: io::Result<()>, strict: bool) -> Result<Vec<String>, String> {
+/// A real-time setting the system refused under `strict`.
+#[derive(Debug)]
+pub struct SettingError {
+    /// The setting (`SCHED_FIFO priority 80`).
+    pub setting: String,
+    /// What the system said.
+    pub source: io::Error,
+}
+
+impl std::fmt::Display for SettingError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.setting, self.source)
+    }
+}
+
+impl std::error::Error for SettingError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.source)
+    }
+}
+
+fn outcome(what: &str, r: io::Result<()>, strict: bool) -> Result<Vec<String>, SettingError> {
     match r {
         Ok(()) => Ok(Vec::new()),
-        Err(e) if strict => Err(format!("{what}: {e}")),
+        Err(source) if strict => Err(SettingError {
+            setting: what.to_string(),
+            source,
+        }),
         Err(e) => Ok(vec![format!("warning: {what} not applied: {e}")]),
     }
 }
 
 /// Applies `opts` to the calling thread (and process, for mlockall). Returns the warnings for
 /// settings that were not permitted, or an error for the first one under `strict`.
-pub fn apply(opts: &RtOptions) -> Result<Vec<String>, String> {
+pub fn apply(opts: &RtOptions) -> Result<Vec<String>, SettingError> {
     let mut warnings = Vec::new();
     if let Some(ns) = opts.timer_slack_ns {
         warnings.extend(outcome(
@@ -266,7 +290,7 @@ pub fn applied() -> String {
 
 /// Applies `opts` to the calling thread (see [`apply`]) and prints each refused setting as
 /// `who: warning`; returns the warnings for the report.
-pub fn apply_reporting(who: &str, opts: &RtOptions) -> Result<Vec<String>, String> {
+pub fn apply_reporting(who: &str, opts: &RtOptions) -> Result<Vec<String>, SettingError> {
     let warnings = apply(opts)?;
     for w in &warnings {
         eprintln!("{who}: {w}");

@@ -18,7 +18,7 @@
 //!   safe stop), which it publishes too.
 //! - **Log**: every tick into a [`LogProducer`], which drops and counts when full.
 use crate::alloc_count;
-use crate::link::{Clock, PlantLink};
+use crate::link::{Clock, LinkError, PlantLink};
 use crate::ring::LogProducer;
 use crate::timing::{Counts, Latency, SuccessRate};
 use crate::wait::{Guard, GuardConfig};
@@ -177,7 +177,7 @@ pub enum PlantEnd<E> {
     /// `stop` asked for the end after this tick.
     Interrupted(u64),
     /// The transport failed.
-    Link(String),
+    Link(LinkError),
 }
 
 impl<const N: usize, const D: usize> PlantLoop<N, D> {

@@ -5,7 +5,7 @@
 //! ([`ScriptedPlant`]) and one that publishes a state a period whether or not it is read, and
 //! can stall the controller's process ([`LivePlant`]: the timeout's tests in
 //! `controller_loop`).
-use crate::link::{Clock, ControllerLink, Incoming, LinkError, PlantLink};
+use crate::link::{Clock, ControllerLink, Incoming, LinkError, LinkOp, PlantLink};
 use armloop_shared::msg::{PlantState, TorqueCommand};
 use std::cell::Cell;
 use std::rc::Rc;
@@ -103,7 +103,10 @@ impl PlantLink for ScriptedLink {
         };
         self.pending
             .push_back((at, Incoming { command, sender }))
-            .map_err(|_| "scripted link: more than 64 commands in flight".to_string())
+            .map_err(|_| LinkError::Transport {
+                op: LinkOp::Publish,
+                cause: "scripted link: more than 64 commands in flight",
+            })
     }
 
     fn receive(&mut self) -> Result<Option<Incoming>, LinkError> {
@@ -165,7 +168,10 @@ impl ControllerLink for ScriptedPlant {
     fn publish(&mut self, command: &TorqueCommand) -> Result<(), LinkError> {
         self.commands
             .push(*command)
-            .map_err(|_| "scripted plant: more than 1024 commands".to_string())
+            .map_err(|_| LinkError::Transport {
+                op: LinkOp::Publish,
+                cause: "scripted plant: more than 1024 commands",
+            })
     }
 }
 

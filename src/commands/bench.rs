@@ -1,8 +1,7 @@
 //! `armloop bench`: benchmarks of the loop's transport and rate.
-use super::{load, seconds, BenchRt};
+use super::{load, seconds, BenchRt, CliError};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 /// Arguments of `armloop bench`.
 #[derive(Args)]
@@ -44,7 +43,8 @@ enum BenchCommand {
 }
 
 /// `armloop bench`.
-pub(crate) fn run(a: BenchArgs) -> ExitCode {
+pub(crate) fn run(a: BenchArgs) -> Result<(), CliError> {
+    use armloop_procs::bench;
     let BenchArgs { what } = a;
     let (path, out, ipc, seconds, b) = match &what {
         BenchCommand::Ipc {
@@ -60,39 +60,24 @@ pub(crate) fn run(a: BenchArgs) -> ExitCode {
             rt,
         } => (scenario, out, false, *seconds, rt),
     };
-    let settings = armloop::ipc::bench::BenchSettings {
+    let settings = bench::BenchSettings {
         fifo_priority: b.fifo,
         mlockall: b.mlockall,
     };
     println!("{}\n", settings.describe());
-    let Some(sc) = load(path) else {
-        return ExitCode::from(2);
-    };
-    let result = if ipc {
-        armloop::ipc::bench::bench_ipc(&sc, seconds, settings, out).map(|rows| {
-            let _ = armloop::report::write_report(
-                out.join("bench-ipc.json"),
-                serde_json::to_string_pretty(&rows).unwrap_or_default(),
-            );
-            armloop::ipc::bench::format_ipc(&rows)
-        })
+    let sc = load(path)?;
+    let (name, json, table) = if ipc {
+        let rows = bench::bench_ipc(&sc, seconds, settings, out).map_err(CliError::failed)?;
+        let json = serde_json::to_string_pretty(&rows).map_err(CliError::failed)?;
+        ("bench-ipc.json", json, bench::format_ipc(&rows))
     } else {
-        armloop::ipc::bench::bench_rate(&sc, seconds, settings, out).map(|rows| {
-            let _ = armloop::report::write_report(
-                out.join("bench-rate.json"),
-                serde_json::to_string_pretty(&rows).unwrap_or_default(),
-            );
-            armloop::ipc::bench::format_rate(&rows)
-        })
+        let rows = bench::bench_rate(&sc, seconds, settings, out).map_err(CliError::failed)?;
+        let json = serde_json::to_string_pretty(&rows).map_err(CliError::failed)?;
+        ("bench-rate.json", json, bench::format_rate(&rows))
     };
-    match result {
-        Ok(table) => {
-            print!("{table}");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
-    }
+    let path = out.join(name);
+    armloop_log::write_report(&path, json)
+        .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    print!("{table}");
+    Ok(())
 }

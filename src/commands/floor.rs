@@ -1,7 +1,6 @@
 //! `armloop floor`: the kernel's periodic wake-up lateness.
-use super::{seconds, RtArgs};
+use super::{seconds, CliError, RtArgs};
 use clap::Args;
-use std::process::ExitCode;
 
 /// Arguments of `armloop floor`.
 #[derive(Args)]
@@ -20,34 +19,28 @@ pub(crate) struct FloorArgs {
 }
 
 /// `armloop floor`.
-pub(crate) fn run(a: FloorArgs) -> ExitCode {
+pub(crate) fn run(a: FloorArgs) -> Result<(), CliError> {
     let FloorArgs {
         period_us,
         seconds,
         threshold_us,
         rt,
     } = a;
-    match armloop_rt::floor::floor(
+    let f = armloop_rt::floor::floor(
         period_us * 1000,
         seconds,
         threshold_us * 1000,
         &rt.options(),
-    ) {
-        Ok(f) => {
-            for w in &f.warnings {
-                eprintln!("floor: {w}");
-            }
-            let p = &f.lateness;
-            println!(
-                "floor at {:.0} µs for {seconds} s ({}): {} wake-ups; lateness µs p50 {:.1} p90 {:.1} p99 {:.1} p99.9 {:.1} p99.99 {:.1} max {:.1}; {:.4} % over {} µs, {:.4} % over 1 ms",
-                f.period_us, f.settings, f.wakeups, p.p50, p.p90, p.p99, p.p99_9, p.p99_99, p.max,
-                100.0 * f.over_threshold, threshold_us, 100.0 * f.over_1ms
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("floor: error: {e}");
-            ExitCode::from(1)
-        }
+    )
+    .map_err(|e| CliError::Failed(Some("floor"), e.into()))?;
+    for w in &f.warnings {
+        eprintln!("floor: {w}");
     }
+    let p = &f.lateness;
+    println!(
+        "floor at {:.0} µs for {seconds} s ({}): {} wake-ups; lateness µs p50 {:.1} p90 {:.1} p99 {:.1} p99.9 {:.1} p99.99 {:.1} max {:.1}; {:.4} % over {} µs, {:.4} % over 1 ms",
+        f.period_us, f.settings, f.wakeups, p.p50, p.p90, p.p99, p.p99_9, p.p99_99, p.max,
+        100.0 * f.over_threshold, threshold_us, 100.0 * f.over_1ms
+    );
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! `armloop golden`: the firmware's golden vectors.
+use super::CliError;
 use clap::Args;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 /// Arguments of `armloop golden`.
 #[derive(Args)]
@@ -11,25 +11,19 @@ pub(crate) struct GoldenArgs {
 }
 
 /// `armloop golden`.
-pub(crate) fn run(a: GoldenArgs) -> ExitCode {
+pub(crate) fn run(a: GoldenArgs) -> Result<(), CliError> {
     let GoldenArgs { out } = a;
     // The recordings the vectors replay go to a temporary directory, removed again: OUT (and
     // its parent directory, when missing) is all this writes, and only once the vectors are
     // made.
-    let written = armloop::golden::generate_clean().and_then(|text| {
-        out.parent()
-            .map_or(Ok(()), std::fs::create_dir_all)
-            .and_then(|()| armloop::report::write_report(&out, text))
-            .map_err(|e| e.to_string())
-    });
-    match written {
-        Ok(()) => {
-            println!("wrote {}", out.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {}: {e}", out.display());
-            ExitCode::from(1)
-        }
-    }
+    // The scenarios and robots the vectors come from are the repository's.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let failed = |e: &dyn std::fmt::Display| CliError::failed(format!("{}: {e}", out.display()));
+    let text = armloop_tools::golden::generate_clean(root).map_err(|e| failed(&e))?;
+    out.parent()
+        .map_or(Ok(()), std::fs::create_dir_all)
+        .and_then(|()| armloop_log::write_report(&out, text))
+        .map_err(|e| failed(&e))?;
+    println!("wrote {}", out.display());
+    Ok(())
 }

@@ -1,11 +1,10 @@
 //! The commands of the `armloop` command line: each one's arguments and body, and the shared
 //! helpers (the scenario loader, the duration parser, the real-time and transport flags).
 use crate::Command;
-use armloop::Scenario;
 use armloop_rt::os::RtOptions;
+use armloop_scenario::Scenario;
 use clap::Args;
 use std::path::Path;
-use std::process::ExitCode;
 
 pub mod bench;
 pub mod floor;
@@ -17,8 +16,8 @@ pub mod run;
 pub mod sim;
 pub mod sweep;
 
-/// Runs the parsed command: its exit code.
-pub(crate) fn run(command: Command) -> ExitCode {
+/// Runs the parsed command.
+pub(crate) fn run(command: Command) -> Result<(), CliError> {
     match command {
         Command::Sim(a) => sim::run(a),
         Command::Run(a) => run::run(a),
@@ -37,6 +36,71 @@ pub(crate) fn run(command: Command) -> ExitCode {
 /// the arm off track, the host not holding the rate), or that failed while running. 0 is only
 /// for "ok"; 2 is bad input; 130 a run stopped by SIGINT.
 pub(crate) const NOT_OK: u8 = 1;
+
+/// Exit code of bad input: a flag, a file, a scenario or a grid that is refused.
+pub(crate) const BAD_INPUT: u8 = 2;
+
+/// Exit code of a run stopped by SIGINT or SIGTERM, as a shell reports one.
+pub(crate) const INTERRUPTED: u8 = 130;
+
+/// Why a command did not succeed; [`CliError::exit_code`] is the one mapping to exit codes,
+/// and [`CliError::report`] prints its one line on stderr.
+#[derive(Debug)]
+pub(crate) enum CliError {
+    /// Bad input, refused before anything ran (exit code 2).
+    Input(Box<dyn std::error::Error + Send + Sync>),
+    /// The command failed while it ran (exit code 1); the process it names, if any (`plant`,
+    /// `controller`), prefixes the line.
+    Failed(
+        Option<&'static str>,
+        Box<dyn std::error::Error + Send + Sync>,
+    ),
+    /// The command ran and has said what happened; it ends with this code (1: not ok, 130:
+    /// interrupted, or the controller's own codes).
+    Exit(u8),
+}
+
+impl CliError {
+    /// Bad input (exit code 2).
+    pub(crate) fn input(e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Self::Input(e.into())
+    }
+
+    /// A failure while running (exit code 1).
+    pub(crate) fn failed(e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Self::Failed(None, e.into())
+    }
+
+    /// The exit code.
+    pub(crate) fn exit_code(&self) -> u8 {
+        match self {
+            Self::Input(_) => BAD_INPUT,
+            Self::Failed(..) => NOT_OK,
+            Self::Exit(code) => *code,
+        }
+    }
+
+    /// Prints the error's one line on stderr (nothing for [`CliError::Exit`]: the command
+    /// has said what happened).
+    pub(crate) fn report(&self) {
+        match self {
+            Self::Input(e) | Self::Failed(None, e) => eprintln!("error: {e}"),
+            Self::Failed(Some(who), e) => eprintln!("{who}: error: {e}"),
+            Self::Exit(_) => {}
+        }
+    }
+}
+
+/// The outcome of a run that has reported itself: Ok for "ok", else its exit code.
+pub(crate) fn outcome(ok: bool) -> Result<(), CliError> {
+    if armloop_rt::os::stop_requested() {
+        Err(CliError::Exit(INTERRUPTED))
+    } else if ok {
+        Ok(())
+    } else {
+        Err(CliError::Exit(NOT_OK))
+    }
+}
 
 /// Real-time settings of a loop process.
 #[derive(Args, Clone, Debug)]
@@ -74,7 +138,7 @@ pub(crate) struct BenchRt {
 pub(crate) struct LinkArgs {
     /// Transport.
     #[arg(long, default_value = "iceoryx2")]
-    pub(crate) transport: armloop::ipc::socket::Transport,
+    pub(crate) transport: armloop_ipc::socket::Transport,
     /// Socket transports: this process's address (UDP host:port, or a Unix socket path).
     #[arg(long, default_value = "")]
     pub(crate) bind: String,
@@ -109,13 +173,7 @@ pub(crate) fn seconds(text: &str) -> Result<f64, String> {
     }
 }
 
-/// Loads a scenario, printing the one-line error on failure.
-pub(crate) fn load(path: &Path) -> Option<Scenario> {
-    match Scenario::load(path) {
-        Ok(sc) => Some(sc),
-        Err(e) => {
-            eprintln!("error: {}: {e}", path.display());
-            None
-        }
-    }
+/// Loads a scenario; its error, naming the file, is bad input.
+pub(crate) fn load(path: &Path) -> Result<Scenario, CliError> {
+    Scenario::load(path).map_err(|e| CliError::input(format!("{}: {e}", path.display())))
 }

@@ -1,7 +1,7 @@
 //! `armloop model`: a serial arm read from a URDF.
+use super::CliError;
 use clap::Args;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Arguments of `armloop model`.
 #[derive(Args)]
@@ -44,7 +44,7 @@ pub(crate) struct ModelArgs {
 }
 
 /// `armloop model`.
-pub(crate) fn run(a: ModelArgs) -> ExitCode {
+pub(crate) fn run(a: ModelArgs) -> Result<(), CliError> {
     let ModelArgs {
         urdf,
         base,
@@ -66,26 +66,19 @@ fn model(
     tool_rpy: Option<Vec<f64>>,
     gravity: Option<Vec<f64>>,
     rust: bool,
-) -> ExitCode {
+) -> Result<(), CliError> {
     let finite3 = |v: &Option<Vec<f64>>, name: &str| match v {
-        Some(v) if v.len() != 3 || !v.iter().all(|x| x.is_finite()) => {
-            Err(format!("--{name} needs three finite numbers"))
-        }
+        Some(v) if v.len() != 3 || !v.iter().all(|x| x.is_finite()) => Err(CliError::input(
+            format!("--{name} needs three finite numbers"),
+        )),
         Some(v) => Ok(Some([v[0], v[1], v[2]])),
         None => Ok(None),
     };
-    let parsed = (
-        finite3(&tool, "tool"),
-        finite3(&tool_rpy, "tool-rpy"),
-        finite3(&gravity, "gravity"),
+    let (tool, rpy, gravity) = (
+        finite3(&tool, "tool")?,
+        finite3(&tool_rpy, "tool-rpy")?,
+        finite3(&gravity, "gravity")?.unwrap_or(armloop_urdf::URDF_GRAVITY),
     );
-    let (tool, rpy, gravity) = match parsed {
-        (Ok(t), Ok(r), Ok(g)) => (t, r, g.unwrap_or(armloop_urdf::URDF_GRAVITY)),
-        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
     let tool = (tool.is_some() || rpy.is_some()).then(|| {
         armloop_shared::FrameSpec::from_placement(&armloop_urdf::pose_placement(
             tool.unwrap_or([0.0; 3]),
@@ -98,21 +91,12 @@ fn model(
         tool,
         locks: Vec::new(),
     };
-    let arm = match armloop_urdf::load(urdf, &sel) {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+    let arm = armloop_urdf::load(urdf, &sel).map_err(CliError::input)?;
     if rust {
         // The consts must build a chain: check it here, not on the target.
-        if let Err(e) = validate_chain(&arm, gravity) {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        chain_check(&arm, gravity, false)?;
         print!("{}", arm.to_rust(gravity));
-        return ExitCode::SUCCESS;
+        return Ok(());
     }
     println!(
         "{} ({}): {} joints from `{}` to `{}`",
@@ -146,25 +130,23 @@ fn model(
         println!("locked: {:?}", arm.locked);
     }
     println!("tip in the last joint's frame: {:?}", arm.tip.pos);
-    match print_mass(&arm, gravity) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        }
-    }
+    chain_check(&arm, gravity, true)
 }
 
 /// Builds the chain of `arm` (validation of every spec, M(0) positive definite) and, with
 /// `print`, prints M(0).
-fn chain_check(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3], print: bool) -> Result<(), String> {
+fn chain_check(
+    arm: &armloop_urdf::UrdfArm,
+    gravity: [f64; 3],
+    print: bool,
+) -> Result<(), CliError> {
     fn show<const N: usize>(
         arm: &armloop_urdf::UrdfArm,
         g: [f64; 3],
         print: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), CliError> {
         use armloop_shared::Dynamics;
-        let chain = arm.chain::<N>(g).map_err(|e| e.to_string())?;
+        let chain = arm.chain::<N>(g).map_err(CliError::input)?;
         if print {
             let m = chain.mass_matrix(&armloop_shared::SVector::zeros());
             println!("M(q = 0), kg·m²:");
@@ -184,18 +166,10 @@ fn chain_check(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3], print: bool) -> R
         6 => show::<6>(arm, gravity, print),
         7 => show::<7>(arm, gravity, print),
         8 => show::<8>(arm, gravity, print),
-        n => Err(format!(
+        n => Err(CliError::input(format!(
             "{}: {n} joints: at most {} fit the wire messages",
             arm.file,
             armloop_shared::msg::MAX_JOINTS
-        )),
+        ))),
     }
-}
-
-fn print_mass(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
-    chain_check(arm, gravity, true)
-}
-
-fn validate_chain(arm: &armloop_urdf::UrdfArm, gravity: [f64; 3]) -> Result<(), String> {
-    chain_check(arm, gravity, false)
 }

@@ -1,11 +1,10 @@
 //! `armloop plant` and `armloop controller`: the two loop processes `run` starts.
-use super::{load, seconds, LinkArgs, RtArgs, NOT_OK};
-use armloop::ipc::controller_proc::{self, ControllerOptions, Wait};
-use armloop::ipc::plant_proc::{self, PlantOptions};
-use armloop::Scenario;
+use super::{load, seconds, CliError, LinkArgs, RtArgs, NOT_OK};
+use armloop_procs::controller::{self, ControllerOptions, Wait};
+use armloop_procs::plant::{self, PlantOptions};
+use armloop_scenario::Scenario;
 use clap::Args;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Arguments of `armloop plant`.
 #[derive(Args)]
@@ -55,21 +54,16 @@ pub(crate) struct ControllerArgs {
     link: LinkArgs,
 }
 
-/// A loop process's scenario and the run's token (from the environment); None after printing
-/// the one-line error of either (exit code 2).
-fn loop_inputs(scenario: &Path) -> Option<(Scenario, u64)> {
+/// A loop process's scenario and the run's token (from the environment); either refused is
+/// bad input.
+fn loop_inputs(scenario: &Path) -> Result<(Scenario, u64), CliError> {
     let sc = load(scenario)?;
-    match armloop::ipc::run_token_from_env() {
-        Ok(t) => Some((sc, t)),
-        Err(e) => {
-            eprintln!("error: {e}");
-            None
-        }
-    }
+    let token = armloop_ipc::run_token_from_env().map_err(CliError::input)?;
+    Ok((sc, token))
 }
 
 /// `armloop plant`.
-pub(crate) fn plant(a: PlantArgs) -> ExitCode {
+pub(crate) fn plant(a: PlantArgs) -> Result<(), CliError> {
     let PlantArgs {
         scenario,
         service,
@@ -78,9 +72,7 @@ pub(crate) fn plant(a: PlantArgs) -> ExitCode {
         rt,
         link,
     } = a;
-    let Some((sc, token)) = loop_inputs(&scenario) else {
-        return ExitCode::from(2);
-    };
+    let (sc, token) = loop_inputs(&scenario)?;
     let opts = PlantOptions {
         token,
         service,
@@ -90,28 +82,21 @@ pub(crate) fn plant(a: PlantArgs) -> ExitCode {
         bind: link.bind,
         peer: link.peer,
     };
-    match plant_proc::run(&sc, &opts, &out) {
-        Ok(r) => {
-            println!(
-                "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
-                r.status, r.counts.ticks, r.counts.misses, r.counts.safe_stops, r.counts.rearms
-            );
-            // 0 only when the arm did what was asked (a signal's stop is the launcher's 130).
-            if r.status == "ok" || r.status.starts_with("interrupted by a signal") {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(NOT_OK)
-            }
-        }
-        Err(e) => {
-            eprintln!("plant: error: {e}");
-            ExitCode::from(1)
-        }
+    let r = plant::run(&sc, &opts, &out).map_err(|e| CliError::Failed(Some("plant"), e.into()))?;
+    println!(
+        "plant: {}; {} ticks, {} misses, {} safe stops, {} re-arms",
+        r.status, r.counts.ticks, r.counts.misses, r.counts.safe_stops, r.counts.rearms
+    );
+    // 0 only when the arm did what was asked (a signal's stop is the launcher's 130).
+    if r.status == "ok" || r.status.starts_with("interrupted by a signal") {
+        Ok(())
+    } else {
+        Err(CliError::Exit(NOT_OK))
     }
 }
 
 /// `armloop controller`.
-pub(crate) fn controller(a: ControllerArgs) -> ExitCode {
+pub(crate) fn controller(a: ControllerArgs) -> Result<(), CliError> {
     let ControllerArgs {
         scenario,
         service,
@@ -122,9 +107,7 @@ pub(crate) fn controller(a: ControllerArgs) -> ExitCode {
         rt,
         link,
     } = a;
-    let Some((sc, token)) = loop_inputs(&scenario) else {
-        return ExitCode::from(2);
-    };
+    let (sc, token) = loop_inputs(&scenario)?;
     let opts = ControllerOptions {
         token,
         service,
@@ -136,19 +119,16 @@ pub(crate) fn controller(a: ControllerArgs) -> ExitCode {
         bind: link.bind,
         peer: link.peer,
     };
-    match controller_proc::run(&sc, &opts, &out) {
-        Ok(r) => {
-            if r.end == controller_proc::ControllerExit::NoPlant {
-                eprintln!("controller: error: {}", r.exit);
-            } else {
-                println!("controller: {} after {} steps", r.exit, r.steps);
-            }
-            // 0 only when the plant finished the run.
-            ExitCode::from(r.end.code())
-        }
-        Err(e) => {
-            eprintln!("controller: error: {e}");
-            ExitCode::from(1)
-        }
+    let r = controller::run(&sc, &opts, &out)
+        .map_err(|e| CliError::Failed(Some("controller"), e.into()))?;
+    if r.end == controller::ControllerExit::NoPlant {
+        eprintln!("controller: error: {}", r.exit);
+    } else {
+        println!("controller: {} after {} steps", r.exit, r.steps);
+    }
+    // 0 only when the plant finished the run.
+    match r.end.code() {
+        0 => Ok(()),
+        code => Err(CliError::Exit(code)),
     }
 }

@@ -1,9 +1,8 @@
 //! `armloop replay`: a recorded run fed through a controller again.
-use super::NOT_OK;
-use armloop::Scenario;
+use super::CliError;
+use armloop_scenario::Scenario;
 use clap::Args;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 /// Arguments of `armloop replay`.
 #[derive(Args)]
@@ -27,12 +26,12 @@ pub(crate) struct ReplayArgs {
 
 /// The scenario of a replay: `--scenario` or the recorded one, with `--law` and `--set`
 /// applied (each checked as a scenario file is).
-fn replay_scenario(a: &ReplayArgs) -> Result<Scenario, String> {
+fn replay_scenario(a: &ReplayArgs) -> Result<Scenario, CliError> {
     let path = a
         .scenario
         .clone()
         .unwrap_or_else(|| a.dir.join("scenario.toml"));
-    let sc = Scenario::load(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let sc = super::load(&path)?;
     let mut sets: Vec<(&str, String)> = a.set.iter().map(|s| ("--set", s.clone())).collect();
     if let Some(law) = &a.law {
         sets.push(("--law", format!("controller.law={law}")));
@@ -43,46 +42,37 @@ fn replay_scenario(a: &ReplayArgs) -> Result<Scenario, String> {
     // One change at a time, each checked as a scenario file is, its errors naming its flag.
     let mut sc = sc;
     for (flag, spec) in &sets {
-        let axis = armloop_sweep::grid::Axis::parse_as(flag, spec).map_err(|e| e.to_string())?;
+        let axis = armloop_sweep::grid::Axis::parse_as(flag, spec).map_err(CliError::input)?;
         if axis.values.len() != 1 {
-            return Err(format!("{flag} `{spec}`: one value, not a range or a list"));
+            return Err(CliError::input(format!(
+                "{flag} `{spec}`: one value, not a range or a list"
+            )));
         }
-        let base = armloop::sweep::Base::new(&sc, &sc.dir)?;
-        sc = base.at_as(flag, std::slice::from_ref(&axis), &axis.values)?;
+        let base = armloop_scenario::Base::new(&sc, &sc.dir).map_err(CliError::input)?;
+        sc = base
+            .at_as(flag, std::slice::from_ref(&axis), &axis.values)
+            .map_err(CliError::input)?;
     }
     Ok(sc)
 }
 
 /// `armloop replay`.
-pub(crate) fn run(a: ReplayArgs) -> ExitCode {
-    let sc = match replay_scenario(&a) {
-        Ok(sc) => sc,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
-    };
+pub(crate) fn run(a: ReplayArgs) -> Result<(), CliError> {
+    let sc = replay_scenario(&a)?;
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, "-replay"));
-    let _lock = match armloop::output::OutputLock::acquire(&out) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(NOT_OK);
+        .unwrap_or_else(|| armloop_io::out::default_dir(&sc.name, "-replay"));
+    let _lock = armloop_io::out::OutputLock::acquire(&out).map_err(CliError::failed)?;
+    // A log or directory that cannot be read is bad input; an output not written, a failure.
+    let r = armloop_sim::replay::replay_dir(&sc, &a.dir, &out).map_err(|e| {
+        if e.is_bad_input() {
+            CliError::input(e)
+        } else {
+            CliError::failed(e)
         }
-    };
-    match armloop::replay::replay_dir(&sc, &a.dir, &out) {
-        Ok(r) => {
-            println!("{}", armloop::replay::describe(&r));
-            println!("  wrote {0}/replay.csv, {0}/replay.json", out.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            // A log or directory that cannot be read is bad input.
-            ExitCode::from(2)
-        }
-    }
+    })?;
+    println!("{}", armloop_sim::replay::describe(&r));
+    println!("  wrote {0}/replay.csv, {0}/replay.json", out.display());
+    Ok(())
 }

@@ -1,11 +1,10 @@
 //! `armloop run`: plant and controller as two processes.
-use super::load;
-use armloop::ipc::controller_proc::Wait;
-use armloop::ipc::launcher::{self, RunOptions};
-use armloop::ipc::socket::Transport;
+use super::{load, CliError, INTERRUPTED, NOT_OK};
+use armloop_ipc::socket::Transport;
+use armloop_procs::controller::Wait;
+use armloop_procs::launcher::{self, RunOptions};
 use clap::Args;
 use std::path::PathBuf;
-use std::process::ExitCode;
 
 /// Arguments of `armloop run`.
 #[derive(Args)]
@@ -42,7 +41,7 @@ pub(crate) struct RunArgs {
 }
 
 /// `armloop run`.
-pub(crate) fn run(a: RunArgs) -> ExitCode {
+pub(crate) fn run(a: RunArgs) -> Result<(), CliError> {
     let RunArgs {
         scenario,
         out,
@@ -55,9 +54,7 @@ pub(crate) fn run(a: RunArgs) -> ExitCode {
         default_slack,
         transport,
     } = a;
-    let Some(sc) = load(&scenario) else {
-        return ExitCode::from(2);
-    };
+    let sc = load(&scenario)?;
     let out = out.unwrap_or_else(|| launcher::default_out(&sc));
     let opts = RunOptions {
         wait,
@@ -69,21 +66,14 @@ pub(crate) fn run(a: RunArgs) -> ExitCode {
         default_slack,
         transport,
     };
-    match launcher::run(&scenario, &sc, &opts, &out) {
-        Ok(r) => {
-            print!("{}", launcher::format_report(&r));
-            println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
-            if r.interrupted {
-                ExitCode::from(130) // as a shell reports a run stopped by SIGINT
-            } else if r.exit_codes == [0, 0] && r.plant.status == "ok" {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            }
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(1)
-        }
+    let r = launcher::run(&scenario, &sc, &opts, &out).map_err(CliError::failed)?;
+    print!("{}", launcher::format_report(&r));
+    println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
+    if r.interrupted {
+        Err(CliError::Exit(INTERRUPTED))
+    } else if r.exit_codes == [0, 0] && r.plant.status == "ok" {
+        Ok(())
+    } else {
+        Err(CliError::Exit(NOT_OK))
     }
 }

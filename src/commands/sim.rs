@@ -1,9 +1,11 @@
 //! `armloop sim`: a scenario offline, the paper's cases, or the estimator study.
-use super::NOT_OK;
-use armloop::{paper_cases, report, sim, Scenario};
+use super::{outcome, CliError};
+use armloop_log as report;
+use armloop_scenario::Scenario;
+use armloop_sim as sim;
+use armloop_tools::paper_cases;
 use clap::Args;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Arguments of `armloop sim`.
 #[derive(Args)]
@@ -26,7 +28,7 @@ pub(crate) struct SimArgs {
 const PAPER_BASE: &str = include_str!("../../scenarios/paper.toml");
 
 /// `armloop sim`.
-pub(crate) fn run(a: SimArgs) -> ExitCode {
+pub(crate) fn run(a: SimArgs) -> Result<(), CliError> {
     let SimArgs {
         scenario,
         out,
@@ -34,55 +36,37 @@ pub(crate) fn run(a: SimArgs) -> ExitCode {
         estimator_study: study,
     } = a;
     if study {
-        return match estimator_study(out.as_deref()) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(2)
-            }
-        };
+        return estimator_study(out.as_deref());
     }
-    let loaded = match (&scenario, paper) {
-        (Some(p), _) => Scenario::load(p).map_err(|e| format!("{}: {e}", p.display())),
-        (None, true) => Scenario::parse(PAPER_BASE).map_err(|e| format!("paper.toml: {e}")),
-        (None, false) => Err("give a scenario file, or --paper".to_string()),
-    };
-    let sc = match loaded {
-        Ok(sc) => sc,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
+    let sc = match (&scenario, paper) {
+        (Some(p), _) => super::load(p)?,
+        (None, true) => {
+            Scenario::parse(PAPER_BASE).map_err(|e| CliError::input(format!("paper.toml: {e}")))?
         }
+        (None, false) => return Err(CliError::input("give a scenario file, or --paper")),
     };
-    let result = if paper {
-        run_paper(&sc, out.as_deref()).map(|()| true)
+    if paper {
+        run_paper(&sc, out.as_deref())?;
+        outcome(true)
     } else {
-        run_one(&sc, out.as_deref())
-    };
-    match result {
-        Ok(_) if armloop_rt::os::stop_requested() => ExitCode::from(130),
-        Ok(true) => ExitCode::SUCCESS,
         // Ran, and the arm did not do what was asked: the status line says why.
-        Ok(false) => ExitCode::from(NOT_OK),
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(NOT_OK)
-        }
+        let ok = run_one(&sc, out.as_deref())?;
+        outcome(ok)
     }
 }
 /// `armloop sim` of one scenario: Ok(whether the run was "ok").
-fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<bool, String> {
+fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<bool, CliError> {
     let dir = out
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, ""));
-    let _lock = armloop::output::OutputLock::acquire(&dir).map_err(|e| e.to_string())?;
+        .unwrap_or_else(|| armloop_io::out::default_dir(&sc.name, ""));
+    let _lock = armloop_io::out::OutputLock::acquire(&dir).map_err(CliError::failed)?;
     // Streamed: rows go to disk as they are made, the summary is accumulated, and the run
     // needs constant memory whatever its duration.
     let (n, d) = sc.dims();
     let mut sink = report::LogSink::create(&dir, &sc.name, n, d, sc.log_every)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .map_err(|e| CliError::failed(format!("{}: {e}", dir.display())))?
         .with_bound(sc.tracking_bound());
-    sc.write_recorded(&dir)?;
+    sc.write_recorded(&dir).map_err(CliError::failed)?;
     let mut io_error = None;
     // SIGINT or SIGTERM: stop after the tick, and write what ran.
     armloop_rt::os::stop_flag();
@@ -100,7 +84,7 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<bool, String> {
     });
     // Cleared before anything else is printed.
     bar.finish_and_clear();
-    let (status, safety) = ran.map_err(|e| e.to_string())?;
+    let (status, safety) = ran.map_err(CliError::input)?;
     if armloop_rt::os::stop_requested() {
         sink.interrupted(format!(
             "by a signal after t = {:.3} s",
@@ -108,11 +92,11 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<bool, String> {
         ));
     }
     if let Some(e) = io_error {
-        return Err(format!("writing {}: {e}", dir.display()));
+        return Err(CliError::failed(format!("writing {}: {e}", dir.display())));
     }
     let s = sink
         .finish(status, Some(safety))
-        .map_err(|e| format!("writing {}: {e}", dir.display()))?;
+        .map_err(|e| CliError::failed(format!("writing {}: {e}", dir.display())))?;
     let n = &s.norm;
     println!("{}: {}", sc.name, s.status);
     if s.ok {
@@ -162,16 +146,17 @@ fn sim_progress(sc: &Scenario) -> indicatif::ProgressBar {
         .with_prefix(sc.name.clone())
 }
 
-fn estimator_study(out: Option<&Path>) -> Result<(), String> {
+fn estimator_study(out: Option<&Path>) -> Result<(), CliError> {
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("out").join("estimator"));
     let scenarios = Path::new("scenarios");
-    let paper = Scenario::parse(PAPER_BASE).map_err(|e| format!("paper.toml: {e}"))?;
-    let default = scenarios.join("default.toml");
-    let default = Scenario::load(&default).map_err(|e| format!("{}: {e}", default.display()))?;
-    let cases = armloop::estimator_study::cases(&paper, &default, scenarios)?;
-    let table = armloop::estimator_study::run_all(&cases, &dir)?;
+    let paper =
+        Scenario::parse(PAPER_BASE).map_err(|e| CliError::input(format!("paper.toml: {e}")))?;
+    let default = super::load(&scenarios.join("default.toml"))?;
+    let cases = armloop_tools::estimator_study::cases(&paper, &default, scenarios)
+        .map_err(CliError::input)?;
+    let table = armloop_tools::estimator_study::run_all(&cases, &dir).map_err(CliError::failed)?;
     print!("{table}");
     println!(
         "wrote {0}/estimator.md, {0}/estimator.json, {0}/convergence.svg",
@@ -180,18 +165,19 @@ fn estimator_study(out: Option<&Path>) -> Result<(), String> {
     Ok(())
 }
 
-fn run_paper(base: &Scenario, out: Option<&Path>) -> Result<(), String> {
+fn run_paper(base: &Scenario, out: Option<&Path>) -> Result<(), CliError> {
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("out").join("paper"));
-    let runs = paper_cases::run_all(base).map_err(|e| e.to_string())?;
+    let runs = paper_cases::run_all(base).map_err(CliError::input)?;
     let table = paper_cases::markdown(base, &runs);
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let io = |e: std::io::Error| CliError::failed(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(&dir).map_err(io)?;
     let path = dir.join("paper.md");
-    armloop::report::write_report(&path, &table).map_err(|e| e.to_string())?;
+    armloop_log::write_report(&path, &table).map_err(io)?;
     let summaries: Vec<_> = runs.iter().map(|r| &r.summary).collect();
-    let json = serde_json::to_string_pretty(&summaries).map_err(|e| e.to_string())?;
-    armloop::report::write_report(dir.join("paper.json"), json).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&summaries).map_err(CliError::failed)?;
+    armloop_log::write_report(dir.join("paper.json"), json).map_err(io)?;
     print!("{table}");
     println!("wrote {} and paper.json", path.display());
     Ok(())

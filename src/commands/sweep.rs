@@ -1,8 +1,7 @@
 //! `armloop sweep`: scenario fields over a grid, and `sweep merge` of its shards.
-use super::load;
+use super::{load, CliError, INTERRUPTED};
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Arguments of `armloop sweep`.
 #[derive(Args)]
@@ -67,9 +66,9 @@ enum SweepCommand {
 }
 
 /// `armloop sweep`.
-pub(crate) fn run(a: SweepArgs) -> ExitCode {
+pub(crate) fn run(a: SweepArgs) -> Result<(), CliError> {
     use armloop_sweep::grid::{Axis, Grid, Shard};
-    let print = |s: &armloop::sweep::SweepSummary, out: &Path| {
+    let print = |s: &armloop_sim::sweep::SweepSummary, out: &Path| {
         println!(
             "{}: {} of {} points; {}",
             s.scenario,
@@ -97,6 +96,16 @@ pub(crate) fn run(a: SweepArgs) -> ExitCode {
         }
         println!("wrote {}/{{{}}}", out.display(), s.wrote.join(","));
     };
+    // A shard, row, grid, point or manifest that is refused is bad input (found before
+    // anything runs); a directory held by another run, a point that cannot run or a disk
+    // that cannot be written is a failure.
+    let refused = |e: armloop_sweep::Error| {
+        if e.is_bad_input() {
+            CliError::input(e)
+        } else {
+            CliError::failed(e)
+        }
+    };
     if let Some(SweepCommand::Merge {
         dirs,
         out,
@@ -104,58 +113,34 @@ pub(crate) fn run(a: SweepArgs) -> ExitCode {
         map_scale,
     }) = a.merge
     {
-        let sc = match scenario.as_deref().map(load) {
-            Some(None) => return ExitCode::from(2),
-            Some(Some(sc)) => Some(sc),
-            None => None,
-        };
-        return match armloop::sweep::merge(&dirs, sc.as_ref(), &out, map_scale) {
-            Ok(s) => {
-                print(&s, &out);
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                // A shard, row or manifest that is refused is bad input; a directory held by
-                // another run or a disk that cannot be written is a failure.
-                ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
-            }
-        };
+        let sc = scenario.as_deref().map(load).transpose()?;
+        let s = armloop_sim::sweep::merge(&dirs, sc.as_ref(), &out, map_scale).map_err(refused)?;
+        print(&s, &out);
+        return Ok(());
     }
-    let Some(scenario) = a.scenario else {
-        eprintln!("error: sweep needs a scenario file (or `sweep merge DIR...`)");
-        return ExitCode::from(2);
-    };
-    let Some(sc) = load(&scenario) else {
-        return ExitCode::from(2);
-    };
-    let mut axes = Vec::new();
-    for g in &a.grid {
-        match Axis::parse(g) {
-            Ok(x) => axes.push(x),
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        }
-    }
+    let scenario = a
+        .scenario
+        .ok_or_else(|| CliError::input("sweep needs a scenario file (or `sweep merge DIR...`)"))?;
+    let sc = load(&scenario)?;
+    let axes = a
+        .grid
+        .iter()
+        .map(|g| Axis::parse(g).map_err(CliError::input))
+        .collect::<Result<Vec<_>, _>>()?;
     if axes.is_empty() {
-        eprintln!("error: --grid: at least one axis (path=start:stop:step or path=a,b,c)");
-        return ExitCode::from(2);
+        return Err(CliError::input(
+            "--grid: at least one axis (path=start:stop:step or path=a,b,c)",
+        ));
     }
     let shard = match a.shard.as_deref().map(Shard::parse) {
         None => Shard::ALL,
-        Some(Ok(s)) => s,
-        Some(Err(e)) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(2);
-        }
+        Some(s) => s.map_err(CliError::input)?,
     };
     let out = a
         .out
-        .unwrap_or_else(|| armloop::output::default_dir(&sc.name, "-sweep"));
+        .unwrap_or_else(|| armloop_io::out::default_dir(&sc.name, "-sweep"));
     let dir = scenario.parent().map(Path::to_path_buf).unwrap_or_default();
-    match armloop::sweep::sweep(
+    let s = armloop_sim::sweep::sweep(
         &sc,
         &dir,
         Grid::new(axes),
@@ -163,21 +148,12 @@ pub(crate) fn run(a: SweepArgs) -> ExitCode {
         a.threads,
         &out,
         a.map_scale,
-    ) {
-        Ok(s) => {
-            print(&s, &out);
-            if s.interrupted {
-                ExitCode::from(130) // as `run` reports a run stopped by a signal
-            } else {
-                ExitCode::SUCCESS
-            }
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            // Bad input (a grid, a point, --threads, a results directory of another sweep or
-            // with a bad row) is found before anything runs: exit code 2; a directory held by
-            // another run, a point that cannot run or a disk that cannot be written: 1.
-            ExitCode::from(if e.is_bad_input() { 2 } else { 1 })
-        }
+    )
+    .map_err(refused)?;
+    print(&s, &out);
+    if s.interrupted {
+        Err(CliError::Exit(INTERRUPTED))
+    } else {
+        Ok(())
     }
 }

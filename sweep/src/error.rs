@@ -40,7 +40,7 @@ pub enum Error {
     },
     /// A point's scenario is refused (a bad path or value): the scenario's own one-line
     /// error.
-    Scenario(String),
+    Scenario(Box<dyn std::error::Error + Send + Sync>),
     /// A file that cannot be read as what it should be (not a regular file, too large, not
     /// text).
     Read(ReadError),
@@ -62,8 +62,8 @@ pub enum Error {
     Merge(MergeError),
     /// A file that cannot be written (or a directory another run holds).
     Write(WriteError),
-    /// A point that cannot run.
-    Point(String),
+    /// A point that cannot run, or whose metric its column refuses.
+    Point(Box<dyn std::error::Error + Send + Sync>),
     /// A report that cannot be made or written (`summary.json`, `map.svg`).
     Report {
         /// What (`summary.json`, `map.svg`).
@@ -72,7 +72,7 @@ pub enum Error {
         why: String,
     },
     /// The thread pool cannot be built.
-    Pool(String),
+    Pool(rayon::ThreadPoolBuildError),
 }
 
 impl Error {
@@ -102,7 +102,7 @@ impl fmt::Display for Error {
                 "--threads {asked}: at most {max} ({} per CPU, {cpus} CPUs here)",
                 crate::run::MAX_THREADS_PER_CPU
             ),
-            Error::Scenario(e) | Error::Point(e) => f.write_str(e),
+            Error::Scenario(e) | Error::Point(e) => write!(f, "{e}"),
             Error::Read(e) => write!(f, "{e}"),
             Error::Manifest { path, why } => write!(f, "{}: {why}", shown(path)),
             Error::Row(e) => write!(f, "{e}"),

@@ -431,7 +431,7 @@ impl Results {
         for (m, cell) in self.schema.iter().zip(metrics) {
             m.cell
                 .check(cell)
-                .map_err(|e| Error::Point(format!("point {index}: `{}`: {e}", m.name)))?;
+                .map_err(|e| Error::Point(format!("point {index}: `{}`: {e}", m.name).into()))?;
         }
         let rec = std::iter::once(index.to_string()).chain(cells.iter().cloned());
         self.writer

@@ -64,12 +64,18 @@ pub fn run<R: Send, E>(
     let threads = match self::threads(threads) {
         Ok(n) => n,
         Err(Error::Threads { asked, max, .. }) => return Err(RunError::Threads { asked, max }),
-        Err(e) => return Err(RunError::Pool(e.to_string())),
+        // `threads` refuses nothing but too many threads.
+        Err(_) => {
+            return Err(RunError::Threads {
+                asked: threads,
+                max: 0,
+            })
+        }
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| RunError::Pool(e.to_string()))?;
+        .map_err(RunError::Pool)?;
     let bar = if std::io::stdout().is_terminal() {
         let b = ProgressBar::new(indices.len() as u64);
         b.set_style(
@@ -127,7 +133,7 @@ pub fn run<R: Send, E>(
 }
 
 /// Why a run failed.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Debug)]
 pub enum RunError<E> {
     /// More threads than [`MAX_THREADS_PER_CPU`] × the CPUs.
     Threads {
@@ -137,7 +143,7 @@ pub enum RunError<E> {
         max: usize,
     },
     /// The thread pool could not be built.
-    Pool(String),
+    Pool(rayon::ThreadPoolBuildError),
     /// `done` failed.
     Done(E),
 }
@@ -188,7 +194,7 @@ mod tests {
             || false,
             |i, _| if i == 7 { Err("seven") } else { Ok(()) },
         );
-        assert_eq!(r, Err(RunError::Done("seven")));
+        assert!(matches!(r, Err(RunError::Done("seven"))), "{r:?}");
     }
 
     #[test]

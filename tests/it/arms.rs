@@ -1,13 +1,13 @@
 //! The laws on URDF arms: the unknown tool under `naive`, `paper` and `exact`, and the discrete
 //! stability analysis in its matrix form, checked on the Panda.
-use armloop::arms::{self, ArmModel, Arms, Visit};
-use armloop::report::Log;
-use armloop::scenario::{JacobianErrorSpec, LawKind};
-use armloop::sim::simulate;
-use armloop::Scenario;
 use armloop_controller::GuardedInverse;
+use armloop_log::Log;
 use armloop_plant::Status;
+use armloop_scenario::build::{self, ArmModel, Arms, Visit};
+use armloop_scenario::Scenario;
+use armloop_scenario::{JacobianErrorSpec, LawKind};
 use armloop_shared::SMatrix;
+use armloop_sim::simulate;
 use std::path::Path;
 
 fn load(name: &str) -> Scenario {
@@ -22,7 +22,7 @@ fn load(name: &str) -> Scenario {
 /// RMS of the position error (m) and of the orientation error angle (rad) for t ≥ t0.
 fn tail_rms(log: &Log, t0: f64) -> (f64, f64) {
     let tail: Vec<_> = log.rows.iter().filter(|r| r.t >= t0).collect();
-    let rms = |f: &dyn Fn(&armloop::report::Row) -> f64| {
+    let rms = |f: &dyn Fn(&armloop_log::Row) -> f64| {
         (tail.iter().map(|r| f(r).powi(2)).sum::<f64>() / tail.len() as f64).sqrt()
     };
     (
@@ -67,7 +67,7 @@ fn loop_radius(sc: &Scenario) -> f64 {
             sc: &Scenario,
             arms: Arms<A, N, D>,
         ) -> f64 {
-            let ctl = arms::controller::<f64, A, N, D>(sc, &arms).unwrap();
+            let ctl = build::controller::<f64, A, N, D>(sc, &arms).unwrap();
             let ctl = ctl.config();
             let q = arms.q0;
             let z = armloop_shared::SVector::<f64, N>::zeros();
@@ -97,7 +97,7 @@ fn loop_radius(sc: &Scenario) -> f64 {
             (log_norm / k as f64).exp()
         }
     }
-    arms::dispatch(sc, Radius).unwrap()
+    build::dispatch(sc, Radius).unwrap()
 }
 
 #[test]
@@ -139,7 +139,7 @@ fn the_matrix_stability_test_predicts_the_panda() {
             assert!((rho - e).abs() < 1e-9, "{name}: ρ = {rho}");
         }
         let stable = rho < 1.0;
-        let summary = armloop::report::summarize(name, &log);
+        let summary = armloop_log::summarize(name, &log);
         let ok = summary.ok && p < 1e-2;
         if !stable {
             // The unstable loop ends in the safety layer's safe stop, not in a divergence.
@@ -176,7 +176,7 @@ fn an_unknown_payload_is_a_dynamics_error_that_eq_19_does_not_remove() {
         sc.jacobian_error = JacobianErrorSpec::None;
         sc.controller.law = law;
         sc.controller.literal = true;
-        sc.dynamics_error = Some(armloop::scenario::ArmOverride {
+        sc.dynamics_error = Some(armloop_scenario::ArmOverride {
             payload: Some(payload),
             ..Default::default()
         });

@@ -47,7 +47,7 @@ fn sim_writes_csv_summary_and_plot() {
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 1500, "one row per 1 ms tick");
     // Every field a finite number, but the estimator's: empty without one.
-    let estimate = armloop::report::ESTIMATE_COLUMNS;
+    let estimate = armloop_log::ESTIMATE_COLUMNS;
     for r in &rows {
         for (h, f) in headers.iter().zip(r.iter()) {
             if estimate.contains(&h) {
@@ -419,7 +419,7 @@ fn the_output_directory_comes_from_a_sanitised_name_and_is_locked() {
     // refused while the first holds the directory.
     let sc = write(dir.path(), "good.toml", GOOD);
     let held = dir.path().join("held");
-    let lock = armloop::output::OutputLock::acquire(&held).unwrap();
+    let lock = armloop_io::out::OutputLock::acquire(&held).unwrap();
     let (code, _, stderr) = armloop(&["sim", &sc, "--out", held.to_str().unwrap()]);
     assert_ne!(code, 0);
     assert!(stderr.contains("in use by another run"), "{stderr}");

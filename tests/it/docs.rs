@@ -76,7 +76,9 @@ fn fields_at(base: &toml::Value, path: &[&str], set: &[(&str, toml::Value)]) -> 
     }
     t.insert("zz_probe".into(), toml::Value::Integer(1));
     let text = toml::to_string(&v).unwrap();
-    let e = armloop::Scenario::parse(&text).unwrap_err().to_string();
+    let e = armloop_scenario::Scenario::parse(&text)
+        .unwrap_err()
+        .to_string();
     let expected = e
         .split_once("expected")
         .unwrap_or_else(|| panic!("{path:?}: {e}"))

@@ -1,9 +1,9 @@
 //! `[estimator]` in a scenario: the controller learns k online and sets λ from it. Adaptive λ
 //! tracks at least as well as the fixed λ = 1 − k_max, and strictly better where k is well
 //! below k_max; the computed-torque law gains from the corrected Ĵ; bad values get one line.
-use armloop::report::summarize;
-use armloop::Scenario;
 use armloop_controller::Flags;
+use armloop_log::summarize;
+use armloop_scenario::Scenario;
 use std::path::Path;
 
 fn default_with(extra: &str, k: f64) -> Scenario {
@@ -16,7 +16,7 @@ fn default_with(extra: &str, k: f64) -> Scenario {
 
 /// (RMS of the position error over the last second, ticks with λ from the estimate).
 fn run(sc: &Scenario) -> (f64, usize) {
-    let log = armloop::sim::simulate(sc).unwrap();
+    let log = armloop_sim::simulate(sc).unwrap();
     let s = summarize("t", &log);
     assert!(s.ok, "{}", s.status);
     let adapted = log
@@ -63,7 +63,7 @@ fn adaptive_relaxation_tracks_at_least_as_well_and_better_below_k_max() {
 fn the_naive_law_gains_from_the_corrected_jacobian() {
     let naive = |extra: &str| {
         let mut sc = default_with(extra, 0.6);
-        sc.controller.law = armloop::scenario::LawKind::Naive;
+        sc.controller.law = armloop_scenario::LawKind::Naive;
         sc
     };
     let (plain, _) = run(&naive(""));
@@ -120,7 +120,7 @@ fn pickup(extra: &str) -> Scenario {
 fn the_log_carries_the_estimate_and_reads_it_back_to_the_bit() {
     let mut sc = default_with("[estimator]\n", 0.6);
     sc.duration = 0.5;
-    let log = armloop::sim::simulate(&sc).unwrap();
+    let log = armloop_sim::simulate(&sc).unwrap();
     // Every row has the report of its step; λ moves off λ₀ exactly where ADAPTED begins.
     assert!(log.rows.iter().all(|r| r.estimate.is_some()));
     let first = log
@@ -142,8 +142,8 @@ fn the_log_carries_the_estimate_and_reads_it_back_to_the_bit() {
     // Written and read back: the same bits, including −∞ ends of the interval.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("log.csv");
-    armloop::report::write_csv(&path, &log).unwrap();
-    let mut r = armloop::report::LogReader::open(&path).unwrap();
+    armloop_log::write_csv(&path, &log).unwrap();
+    let mut r = armloop_log::LogReader::open(&path).unwrap();
     let mut i = 0;
     while let Some(row) = r.next_row() {
         let (a, b) = (
@@ -164,16 +164,16 @@ fn the_log_carries_the_estimate_and_reads_it_back_to_the_bit() {
     // Without an estimator the columns are empty, and read back as none.
     let mut plain = default_with("", 0.6);
     plain.duration = 0.1;
-    let log = armloop::sim::simulate(&plain).unwrap();
+    let log = armloop_sim::simulate(&plain).unwrap();
     assert!(log.rows.iter().all(|r| r.estimate.is_none()));
     assert!(summarize("t", &log).estimate.is_none());
 }
 
 #[test]
 fn a_tool_picked_up_mid_run_changes_k_there_and_the_estimate_follows() {
-    let with = armloop::sim::simulate(&pickup("")).unwrap();
+    let with = armloop_sim::simulate(&pickup("")).unwrap();
     let without =
-        armloop::sim::simulate(&default_with("[estimator]\nforgetting = 0.995\n", 0.3)).unwrap();
+        armloop_sim::simulate(&default_with("[estimator]\nforgetting = 0.995\n", 0.3)).unwrap();
     // Up to the change the runs are the same to the bit; from it on they differ.
     let at = with.rows.iter().position(|r| r.t >= 2.0).unwrap();
     for i in 0..at {
@@ -226,14 +226,14 @@ fn a_bad_change_of_k_names_its_field() {
         "{text}\n[jacobian_error.change]\nat = 1.0\nk = 0.99999999\n"
     ))
     .unwrap();
-    sc.controller.precision = armloop::scenario::Precision::F32;
+    sc.controller.precision = armloop_scenario::Precision::F32;
     let e = sc.validate().unwrap_err();
     assert_eq!(e.field, "jacobian_error.change.k", "{e}");
 }
 
 #[test]
 fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_naive_law() {
-    use armloop::estimator_study::{cases, run, Mode, NOISE};
+    use armloop_tools::estimator_study::{cases, run, Mode, NOISE};
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let paper = Scenario::load(&root.join("paper.toml")).unwrap();
     let default = Scenario::load(&root.join("default.toml")).unwrap();
@@ -263,7 +263,7 @@ fn the_study_adaptive_lambda_is_never_worse_than_fixed_and_learning_helps_the_na
             );
             let scalar = matches!(
                 c.scenario.jacobian_error,
-                armloop::scenario::JacobianErrorSpec::Scalar { .. }
+                armloop_scenario::JacobianErrorSpec::Scalar { .. }
             );
             if !scalar && ni == 0 {
                 // The tool: found to 1e-6 m within 0.5 s, and the naive law with it tracks
@@ -319,7 +319,7 @@ fn an_unknown_tool_is_learned_on_the_panda_and_the_ur5() {
     ] {
         let text = std::fs::read_to_string(root.join(file)).unwrap();
         for law in ["paper", "naive"] {
-            let log = armloop::sim::simulate(&learning(&text, &root, "tool", law, 2.0)).unwrap();
+            let log = armloop_sim::simulate(&learning(&text, &root, "tool", law, 2.0)).unwrap();
             let s = summarize("t", &log);
             assert!(s.ok, "{file} {law}: {}", s.status);
             let p = s.estimate.unwrap().last.tool.unwrap();
@@ -329,7 +329,7 @@ fn an_unknown_tool_is_learned_on_the_panda_and_the_ur5() {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(err < 1e-6, "{file} {law}: {p:?}");
-            let learned = |r: &armloop::report::Row| Flags(r.flags).contains(Flags::LEARNED);
+            let learned = |r: &armloop_log::Row| Flags(r.flags).contains(Flags::LEARNED);
             if law == "naive" {
                 // Once converged, every step's Ĵ carries the tool.
                 let first = log.rows.iter().position(learned).unwrap();
@@ -340,7 +340,7 @@ fn an_unknown_tool_is_learned_on_the_panda_and_the_ur5() {
                 // estimator alone, to the bit.
                 assert!(!log.rows.iter().any(learned));
                 let scalar =
-                    armloop::sim::simulate(&learning(&text, &root, "scalar", law, 2.0)).unwrap();
+                    armloop_sim::simulate(&learning(&text, &root, "scalar", law, 2.0)).unwrap();
                 for (a, b) in log.rows.iter().zip(&scalar.rows) {
                     assert_eq!(a.tau, b.tau, "{file} tick {}", a.k);
                 }
@@ -359,14 +359,14 @@ fn broyden_learns_the_whole_jacobian_for_computed_torque() {
             None => {
                 let mut sc = Scenario::parse_in(&text, &root).unwrap();
                 sc.controller.law = if law == "naive" {
-                    armloop::scenario::LawKind::Naive
+                    armloop_scenario::LawKind::Naive
                 } else {
-                    armloop::scenario::LawKind::Paper
+                    armloop_scenario::LawKind::Paper
                 };
                 sc
             }
         };
-        let log = armloop::sim::simulate(&sc).unwrap();
+        let log = armloop_sim::simulate(&sc).unwrap();
         let s = summarize("t", &log);
         assert!(s.ok, "{kind:?} {law}: {}", s.status);
         (log, s.norm.rms_last_second)

@@ -1,11 +1,11 @@
 //! Faults and bad input around the controller step, each written as the reproducer of a
 //! finding of issue 8: the re-arm after an outage, bad commands, validation that cannot be
 //! skipped, and checks that cost the same for any run length.
-use armloop::report::{summarize, Log};
-use armloop::scenario::Scenario;
-use armloop::sim::simulate;
 use armloop_controller::Flags;
+use armloop_log::{summarize, Log};
 use armloop_plant::Status;
+use armloop_scenario::Scenario;
+use armloop_sim::simulate;
 use std::path::Path;
 
 fn default_with(extra: &str) -> Scenario {
@@ -14,7 +14,7 @@ fn default_with(extra: &str) -> Scenario {
     Scenario::parse(&text).unwrap()
 }
 
-fn has(r: &armloop::report::Row, f: Flags) -> bool {
+fn has(r: &armloop_log::Row, f: Flags) -> bool {
     Flags(r.flags).contains(f)
 }
 
@@ -181,7 +181,7 @@ fn a_reference_that_leaves_the_workspace_between_ticks_is_refused() {
 
 /// Runs the default scenario in f32 with the reference clock starting at `start` ticks.
 fn f32_run_from(start: u64) -> f64 {
-    use armloop::arms::{self, ArmModel, Arms, Visit};
+    use armloop_scenario::build::{self, ArmModel, Arms, Visit};
     struct From(u64);
     impl Visit for From {
         type Out = f64;
@@ -190,8 +190,8 @@ fn f32_run_from(start: u64) -> f64 {
             sc: &Scenario,
             arms: Arms<A, N, D>,
         ) -> f64 {
-            let mut p = armloop::sim::plant(sc, &arms);
-            let mut c = armloop::sim::scenario_controller::<f32, A, N, D>(sc, &arms).unwrap();
+            let mut p = armloop_sim::plant(sc, &arms);
+            let mut c = armloop_sim::tracking::<f32, A, N, D>(sc, &arms).unwrap();
             c.set_clock(self.0);
             let mut sq = 0.0;
             let mut n = 0;
@@ -209,9 +209,9 @@ fn f32_run_from(start: u64) -> f64 {
         }
     }
     let mut sc = default_with("");
-    sc.controller.precision = armloop::scenario::Precision::F32;
+    sc.controller.precision = armloop_scenario::Precision::F32;
     sc.start.offset = None; // start on the reference: the tracking error alone
-    arms::dispatch(&sc, From(start)).unwrap()
+    build::dispatch(&sc, From(start)).unwrap()
 }
 
 #[test]
@@ -229,7 +229,7 @@ fn an_f32_run_tracks_as_well_after_24_hours_as_in_its_first_minute() {
     );
     // What the old clock did: t in f32 at 24 h moves in steps of 7.8 ms, so most ticks repeat
     // the last reference and the rest jump.
-    let circle = armloop::arms::trajectory::<f32, 2>(&default_with(""));
+    let circle = armloop_scenario::build::trajectory::<f32, 2>(&default_with(""));
     let repeats = (0..1000u64)
         .filter(|k| {
             let t0 = (86_400.0 + *k as f64 * 1e-3) as f32;
@@ -320,7 +320,7 @@ fn the_references_rates_are_checked() {
         .unwrap()
         .replace("duration = 3.0", "duration = 0.3");
     assert_ne!(fast, std::fs::read_to_string(&path).unwrap());
-    let e = armloop::scenario::Scenario::parse_in(&fast, path.parent().unwrap())
+    let e = armloop_scenario::Scenario::parse_in(&fast, path.parent().unwrap())
         .unwrap_err()
         .to_string();
     assert!(
@@ -332,7 +332,7 @@ fn the_references_rates_are_checked() {
 #[test]
 fn the_controller_takes_only_the_runs_states_in_order() {
     // Issue 8: a fake state with the END flag or seq = u64::MAX stopped the controller.
-    use armloop::ipc::controller_proc::Refused;
+    use armloop_procs::controller::Refused;
     use armloop_shared::msg::PlantState;
     let state = |seq: u64, token: u64, flags: u32| PlantState {
         seq,

@@ -331,7 +331,7 @@ fn run_matches_sim_over(dir: &Path, sc: &Path, transport: &str) {
     // The estimator's columns (the last ones) are the sim's only: the plant writes a run's
     // log and does not see the estimate (a replay of the run recomputes it).
     let strip = |rows: Vec<String>| -> Vec<String> {
-        let n = armloop::report::ESTIMATE_COLUMNS.len();
+        let n = armloop_log::ESTIMATE_COLUMNS.len();
         rows.into_iter()
             .map(|r| {
                 let f: Vec<&str> = r.split(',').collect();
@@ -340,7 +340,7 @@ fn run_matches_sim_over(dir: &Path, sc: &Path, transport: &str) {
             .collect()
     };
     let run_rows = csv_rows(&run_out.join("log.csv"));
-    let n = armloop::report::ESTIMATE_COLUMNS.len();
+    let n = armloop_log::ESTIMATE_COLUMNS.len();
     assert!(run_rows.iter().all(|r| r.ends_with(&",".repeat(n))));
     let (run, sim) = (strip(run_rows), strip(csv_rows(&sim_out.join("log.csv"))));
     assert_eq!(run.len(), sim.len());
@@ -730,8 +730,7 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
     let (sc_s, svc, out, out_s) = setup(dir.path(), 3.0, "");
     let ctl = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
     let plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
-    let node = armloop::ipc::node("armloop-intruder").unwrap();
-    let services = armloop::ipc::Services::open(&node, &svc).unwrap();
+    let services = armloop_ipc::Session::join("intruder", &svc).unwrap();
     let start = Instant::now();
     while !(services.controller_connected() && services.plant_connected()) {
         assert!(
@@ -762,7 +761,6 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
     }
     assert_eq!(refused, 100, "an intruder's publisher was accepted");
     drop(services);
-    drop(node);
     let (p, _) = both_succeed(plant, ctl, Duration::from_secs(30));
     let t = json(&out.join("timing.json"));
     check_accounting(&t, 3000);

@@ -1,8 +1,8 @@
 //! Closed-loop behaviour of the laws on the simulated arm.
-use armloop::report::summarize;
-use armloop::sim::simulate;
-use armloop::Scenario;
+use armloop_log::summarize;
 use armloop_plant::Status;
+use armloop_scenario::Scenario;
+use armloop_sim::simulate;
 
 /// A scenario from its law-specific lines plus a common reference and start.
 fn scenario(controller: &str, error: &str, trajectory: &str, duration: f64) -> Scenario {

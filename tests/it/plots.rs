@@ -3,11 +3,11 @@
 //! (never lost to the decimation), the latency plot with its deadline and its legend beside
 //! the data, and the sweep map with a labelled colour bar, named axes and a scale two maps can
 //! share.
-use armloop::report::{self, Log, PlotPoints, Row, PLOT_FLOOR};
-use armloop::scenario::Scenario;
-use armloop::sim::simulate;
 use armloop_controller::Flags;
+use armloop_log::{self as report, Log, PlotPoints, Row, PLOT_FLOOR};
 use armloop_plant::Status;
+use armloop_scenario::Scenario;
+use armloop_sim::simulate;
 use armloop_sweep::grid::{Axis, Grid};
 use std::path::Path;
 

@@ -4,8 +4,8 @@
 //! that make them.)
 use crate::common;
 use crate::common::armloop;
-use armloop::report::LogReader;
-use armloop::Scenario;
+use armloop_log::LogReader;
+use armloop_scenario::Scenario;
 use common::shipped;
 use std::path::{Path, PathBuf};
 
@@ -94,10 +94,10 @@ fn the_log_reads_back_every_bit_that_ran() {
         .unwrap();
     let mut sc = sc;
     sc.duration = 0.5;
-    let log = armloop::sim::simulate(&sc).unwrap();
+    let log = armloop_sim::simulate(&sc).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("log.csv");
-    armloop::report::write_csv(&path, &log).unwrap();
+    armloop_log::write_csv(&path, &log).unwrap();
     let mut r = LogReader::open(&path).unwrap();
     assert_eq!((r.n, r.d), (2, 2));
     let mut back = Vec::new();
@@ -158,7 +158,7 @@ fn a_changed_gain_gives_the_diff_from_the_first_tick() {
         .replace("kp = ", "kp = 120.0\n# was ");
     std::fs::write(dir.path().join("kp120.toml"), &text).unwrap();
     let other =
-        armloop::sim::simulate(&Scenario::load(&dir.path().join("kp120.toml")).unwrap()).unwrap();
+        armloop_sim::simulate(&Scenario::load(&dir.path().join("kp120.toml")).unwrap()).unwrap();
     let tau0: Vec<f64> = (0..n).map(|j| csv[0][3 + n + j].parse().unwrap()).collect();
     assert_eq!(tau0, other.rows[0].tau);
     // An unchanged gain set explicitly is still the same controller.

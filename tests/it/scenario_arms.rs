@@ -1,5 +1,5 @@
 //! Scenario files of URDF arms: every new field is checked, and each error names its field.
-use armloop::Scenario;
+use armloop_scenario::Scenario;
 use std::path::Path;
 
 const PANDA: &str = r#"

@@ -3,8 +3,9 @@
 //! the output directory held and written safely, `--threads` bounded, a signal obeyed inside
 //! a point, and every row read back (a merge, a resume) checked.
 use crate::common::armloop;
-use armloop::sweep::{run_point, sweep, Base};
-use armloop::Scenario;
+use armloop_scenario::Base;
+use armloop_scenario::Scenario;
+use armloop_sim::sweep::{run_point, sweep};
 use armloop_sweep::grid::{Axis, Grid, Shard};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -128,17 +129,17 @@ fn shards_merge_into_the_whole_and_a_missing_one_is_named() {
         })
         .collect();
     let merged = dir.path().join("merged");
-    let s = armloop::sweep::merge(&shards, None, &merged, None).unwrap();
+    let s = armloop_sim::sweep::merge(&shards, None, &merged, None).unwrap();
     assert_eq!((s.points, s.done), (10, 10));
     assert_eq!(csv(&merged), csv(&whole));
     // Two of three shards: the third is named.
-    let e = armloop::sweep::merge(&shards[..2], None, &dir.path().join("m2"), None)
+    let e = armloop_sim::sweep::merge(&shards[..2], None, &dir.path().join("m2"), None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("shards missing: 2/3"), "{e}");
     // A shard twice.
     let twice = [shards[0].clone(), shards[0].clone(), shards[1].clone()];
-    let e = armloop::sweep::merge(&twice, None, &dir.path().join("m3"), None)
+    let e = armloop_sim::sweep::merge(&twice, None, &dir.path().join("m3"), None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("given twice"), "{e}");
@@ -433,7 +434,7 @@ fn a_sweep_and_a_merge_refuse_an_out_directory_another_run_holds() {
         !held.join("results.csv").exists(),
         "ran in a held directory"
     );
-    let e = armloop::sweep::merge(&[d], None, &held, None)
+    let e = armloop_sim::sweep::merge(&[d], None, &held, None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("in use by another run"), "{e}");

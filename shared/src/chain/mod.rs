@@ -97,6 +97,8 @@ impl core::fmt::Display for ChainError {
     }
 }
 
+impl core::error::Error for ChainError {}
+
 /// One link of a built chain.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Link<T: Real> {

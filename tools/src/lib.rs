@@ -1,0 +1,8 @@
+#![doc = include_str!("../README.md")]
+
+mod error;
+pub mod estimator_study;
+pub mod golden;
+pub mod paper_cases;
+
+pub use error::ToolError;
