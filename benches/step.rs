@@ -2,7 +2,7 @@
 //! controller step for each law, and one plant step (one control period: the scenario's RK4
 //! substeps and a sensor reading).
 //!
-//! `cargo bench --bench step`
+//! `cargo bench -p armloop-bench --bench step`
 #![allow(missing_docs)]
 use armloop_scenario::build::{self, ArmModel, Arms, Visit};
 use armloop_scenario::Scenario;
@@ -19,7 +19,7 @@ const ARMS: [(&str, &str); 3] = [
 ];
 
 fn load(path: &str) -> Scenario {
-    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)).unwrap()
 }
 
 struct Bench<'a>(&'a mut Criterion, &'a str);

@@ -47,25 +47,28 @@ else
   say "targets installed in rustup: plain cargo build --target"
 fi
 
-for t in "${TARGETS[@]}"; do
-  say "armloop-controller for $t"
-  "${build[@]}" -p armloop-controller --target "$t" --target-dir target/firmware
-done
-
+# One target directory for every firmware build (the probe's and the image's): core, its
+# builtins and the dependencies are built once per target, not once per workspace.
+fw_target="$PWD/target/firmware"
 say "golden vectors and the Panda's chain from the host"
 # The dev profile's binary: the one `cargo test` has built already (float results do not
 # depend on the optimisation level: Rust never contracts or reorders float operations).
 mkdir -p firmware/golden
-(unset RUSTC RUSTC_BOOTSTRAP; cargo run --quiet -- golden firmware/golden/vectors.rs
- cargo run --quiet -- model robots/panda/panda.urdf --base panda_link0 \
+# ARMLOOP_BIN: a host binary already built (CI passes the one `cargo test` built); else the
+# dev build.
+(unset RUSTC RUSTC_BOOTSTRAP
+ armloop=${ARMLOOP_BIN:-}
+ if [ -z "$armloop" ]; then cargo build --quiet --bin armloop; armloop=target/debug/armloop; fi
+ "$armloop" golden firmware/golden/vectors.rs
+ "$armloop" model robots/panda/panda.urdf --base panda_link0 \
    --tip panda_hand --rust > firmware/golden/panda_chain.rs
- cargo run --quiet -- model robots/ur5/ur5_robot.urdf --base base_link \
+ "$armloop" model robots/ur5/ur5_robot.urdf --base base_link \
    --tip ee_link --rust > firmware/golden/ur5_chain.rs)
 
 say "code size of the controller step per target (firmware/size-probe)"
 # Sums the sizes of the armloop functions of one build of the probe: "f32 f64" on stdout.
 step_sizes() {
-  readelf -sW "firmware/size-probe/target/$1/release/libarmloop_size_probe.a" | python3 -c '
+  readelf -sW "$fw_target/$1/release/libarmloop_size_probe.a" | python3 -c '
 import sys
 size = {"f32": 0, "f64": 0}
 for line in sys.stdin:
@@ -81,18 +84,19 @@ print(size["f32"], size["f64"])
 '
 }
 for t in "${TARGETS[@]}"; do
-  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet)
+  # The probe builds armloop-controller (and armloop-shared) for the target, no std, no alloc.
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --target-dir "$fw_target")
   read -r f32 f64 < <(step_sizes "$t")
   # The same probe with the Panda's 6-D f32 step and its chain from the generated consts: this
   # is where the Panda step builds for every target; its size is what it adds.
-  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --features panda)
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --features panda --target-dir "$fw_target")
   read -r f32p _ < <(step_sizes "$t")
   echo "step code size $t: f32 $f32 B, f64 $f64 B (armloop functions only; libm and soft-float helpers not counted); the Panda's 6-D f32 step and its chain's construction add $((f32p - f32)) B"
 done
 
 say "QEMU image for mps2-an386"
-(cd firmware && "${build[@]}")
-elf=firmware/target/thumbv7em-none-eabihf/release/armloop-firmware
+(cd firmware && "${build[@]}" --target-dir "$fw_target")
+elf=$fw_target/thumbv7em-none-eabihf/release/armloop-firmware
 readelf -SW "$elf" | python3 -c '
 import sys
 sizes = {}

@@ -19,7 +19,7 @@ pub(crate) struct ReplayArgs {
     /// controller.kp=120). Repeatable.
     #[arg(long = "set")]
     set: Vec<String>,
-    /// Output directory (replay.csv, replay.json; default: out/<scenario name>-replay).
+    /// Output directory (replay.csv, replay.json; default: out/NAME-replay, NAME the scenario's name).
     #[arg(long)]
     out: Option<PathBuf>,
 }

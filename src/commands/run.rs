@@ -11,7 +11,7 @@ use std::path::PathBuf;
 pub(crate) struct RunArgs {
     /// Scenario file (TOML).
     scenario: PathBuf,
-    /// Output directory (default: out/<scenario name>-run).
+    /// Output directory (default: out/NAME-run, NAME the scenario's name).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Controller wait strategy.

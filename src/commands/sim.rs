@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 pub(crate) struct SimArgs {
     /// Scenario file (TOML). With --paper: the base scenario (reference, start, rates).
     scenario: Option<PathBuf>,
-    /// Output directory (default: out/<scenario name>).
+    /// Output directory (default: out/NAME, the scenario's name).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Run the paper's five cases under every law and both gain readings.

@@ -171,3 +171,22 @@ fn the_scenario_reference_lists_every_field_of_the_schema() {
     assert!(seen > 100, "the probe found only {seen} fields");
     assert!(missing.is_empty(), "docs/scenario.md lacks {missing:?}");
 }
+
+#[test]
+fn every_field_of_the_core_maps_to_a_documented_scenario_path() {
+    // The core names its own fields (`Posture.kv`); the scenario crate maps each to the path
+    // a user writes, and that path is one docs/scenario.md documents.
+    let reference = std::fs::read_to_string(root().join("docs/scenario.md")).unwrap();
+    let mut paths = std::collections::BTreeSet::new();
+    for f in armloop_controller::Field::ALL {
+        let path = armloop_scenario::build::field_path(f);
+        assert_ne!(path, f.name(), "{f:?} has no scenario path");
+        assert!(
+            reference.contains(&format!("`{path}`")),
+            "{f:?} → {path}: not in docs/scenario.md"
+        );
+        paths.insert(path);
+    }
+    // The posture's two gains are two paths (a bad Kv was reported as Kp).
+    assert!(paths.contains("controller.posture.kp") && paths.contains("controller.posture.kv"));
+}

@@ -1,0 +1,30 @@
+#![doc = include_str!("../README.md")]
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod computed_torque;
+pub mod controller;
+pub mod estimate;
+pub mod flags;
+pub mod gains;
+pub mod inverse;
+pub mod jacobian_error;
+pub mod law;
+pub mod paper;
+pub mod resume;
+pub mod safety;
+pub mod tracker;
+pub mod trajectory;
+
+pub use computed_torque::ComputedTorque;
+pub use controller::{Command, Controller, ControllerConfig, ControllerState, Posture};
+pub use flags::{ConfigError, Field, Flags, StepError};
+pub use gains::Gains;
+pub use inverse::GuardedInverse;
+pub use jacobian_error::JacobianModel;
+pub use law::{ControlLaw, Law, LawInput};
+pub use paper::PaperLaw;
+pub use resume::{Resume, ResumeState};
+pub use tracker::{Tracker, TrackerState};
+pub use trajectory::{Reference, Trajectory};

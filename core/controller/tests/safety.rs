@@ -1,0 +1,289 @@
+//! The safety layer: every check and every shaping step, each able to fail.
+use armloop_controller::safety::{
+    Cause, JointLimits, LowPass, Mode, Reflex, Safety, SafetyConfig, SafetyState,
+};
+use armloop_controller::Field;
+use armloop_controller::Flags;
+use armloop_shared::SVector;
+
+type V2 = SVector<f64, 2>;
+
+fn limits() -> JointLimits<f64, 2> {
+    JointLimits {
+        lower: V2::new(-1.0, -2.0),
+        upper: V2::new(1.0, 2.0),
+        velocity: V2::new(3.0, 3.0),
+        torque: V2::new(100.0, 50.0),
+        torque_rate: V2::new(10_000.0, 5_000.0), // 10 and 5 N·m per 1 ms sample
+    }
+}
+
+fn layer() -> Safety<f64, 2> {
+    Safety::try_new(SafetyConfig::new(limits(), 1e-3, V2::new(20.0, 10.0))).unwrap()
+}
+
+const Z: V2 = V2::new(0.0, 0.0);
+
+#[test]
+fn bad_settings_are_refused_with_their_field() {
+    let field = |f: fn(&mut SafetyConfig<f64, 2>)| {
+        let mut c = SafetyConfig::new(limits(), 1e-3, V2::new(1.0, 1.0));
+        f(&mut c);
+        Safety::try_new(c).unwrap_err().field
+    };
+    assert_eq!(field(|c| c.limits.torque[1] = 0.0), Field::LimitsTorque);
+    assert_eq!(
+        field(|c| c.limits.torque[0] = f64::INFINITY),
+        Field::LimitsTorque
+    );
+    assert_eq!(
+        field(|c| c.limits.torque_rate[0] = -1.0),
+        Field::LimitsTorqueRate
+    );
+    assert_eq!(field(|c| c.limits.lower[0] = 2.0), Field::LimitsPosition);
+    assert_eq!(
+        field(|c| c.limits.upper[1] = f64::NAN),
+        Field::LimitsPosition
+    );
+    assert_eq!(field(|c| c.limits.velocity[0] = 0.0), Field::LimitsVelocity);
+    assert_eq!(field(|c| c.damping[0] = -1.0), Field::SafetyDamping);
+    assert_eq!(field(|c| c.max_misses = 0), Field::SafetyMaxMisses);
+    assert_eq!(field(|c| c.rearm_ticks = 0), Field::SafetyRearmTicks);
+    assert_eq!(field(|c| c.lowpass_hz = Some(0.0)), Field::LowPassCutoff);
+    assert_eq!(field(|c| c.dt = 0.0), Field::SafetyDt);
+    assert_eq!(
+        field(|c| c.reflex = Some(Reflex {
+            forgetting: 1.0,
+            ..Reflex::default()
+        })),
+        Field::ReflexForgetting
+    );
+    // Infinite position and speed limits are allowed: "no limit".
+    let mut c = SafetyConfig::new(limits(), 1e-3, V2::new(1.0, 1.0));
+    c.limits.lower = V2::repeat(f64::NEG_INFINITY);
+    c.limits.upper = V2::repeat(f64::INFINITY);
+    c.limits.velocity = V2::repeat(f64::INFINITY);
+    assert!(Safety::try_new(c).is_ok());
+}
+
+#[test]
+fn non_finite_and_over_limit_commands_are_rejected_and_the_last_torque_held() {
+    let s = layer();
+    let mut st = SafetyState::new();
+    let good = V2::new(3.0, -2.0);
+    assert_eq!(s.process(&mut st, &Z, &Z, &Z, Some(&good)).tau, good);
+    for bad in [
+        V2::new(f64::NAN, 0.0),
+        V2::new(0.0, f64::INFINITY),
+        V2::new(100.5, 0.0),
+        V2::new(0.0, -2000.0),
+    ] {
+        let out = s.process(&mut st, &Z, &Z, &Z, Some(&bad));
+        assert_eq!(out.tau, good, "{bad:?}");
+        assert!(out.flags.contains(Flags::REJECTED | Flags::HELD));
+        assert_eq!(out.mode, Mode::Armed);
+    }
+    assert_eq!(st.counts.rejected, 4);
+    assert_eq!(st.counts.held, 4);
+    // A command exactly at the limit passes.
+    let edge = V2::new(10.0, 3.0);
+    let out = s.process(&mut st, &Z, &Z, &Z, Some(&edge));
+    assert!(!out.flags.contains(Flags::REJECTED));
+}
+
+#[test]
+fn every_step_stays_within_the_rate_limit_and_the_torque_within_its_limit() {
+    let s = layer();
+    let mut st = SafetyState::new();
+    let mut last = s.process(&mut st, &Z, &Z, &Z, Some(&Z)).tau;
+    // A square wave of ±limit: every step wants 200 / 100 N·m and gets 10 / 5.
+    for k in 0..200 {
+        let target = if k % 20 < 10 {
+            V2::new(100.0, 50.0)
+        } else {
+            V2::new(-100.0, -50.0)
+        };
+        let out = s.process(&mut st, &Z, &Z, &Z, Some(&target));
+        let step = (out.tau - last).abs();
+        assert!(
+            step[0] <= 10.0 + 1e-12 && step[1] <= 5.0 + 1e-12,
+            "{step:?}"
+        );
+        assert!(out.tau[0].abs() <= 100.0 && out.tau[1].abs() <= 50.0);
+        last = out.tau;
+    }
+    assert!(st.counts.rate_limited > 100);
+}
+
+#[test]
+fn missed_commands_hold_then_safe_stop_then_rearm_by_themselves_without_a_step() {
+    let s = layer();
+    let mut st = SafetyState::new();
+    let cmd = V2::new(40.0, 20.0);
+    let g = V2::new(-30.0, 15.0);
+    let qd = V2::new(0.5, -0.2);
+    s.process(&mut st, &Z, &qd, &g, Some(&cmd));
+    // 19 misses: held.
+    for _ in 0..19 {
+        let out = s.process(&mut st, &Z, &qd, &g, None);
+        assert_eq!(out.tau, cmd);
+        assert_eq!(out.mode, Mode::Armed);
+    }
+    // The 20th: safe stop, τ → G − D q̇ = (−40, 17), approached at the rate limit.
+    let mut last = cmd;
+    let mut out = s.process(&mut st, &Z, &qd, &g, None);
+    assert_eq!(out.mode, Mode::SafeStop(Cause::Misses));
+    let stop = g - V2::new(20.0, 10.0).component_mul(&qd);
+    for _ in 0..20 {
+        assert!(out.flags.contains(Flags::SAFE_STOP));
+        assert!((out.tau - last).abs() <= V2::new(10.0, 5.0) + V2::repeat(1e-12));
+        last = out.tau;
+        out = s.process(&mut st, &Z, &qd, &g, None);
+    }
+    assert!((out.tau - stop).norm() < 1e-12, "{:?}", out.tau);
+    // 99 accepted commands: still stopped; the 100th re-arms, and the torque ramps back.
+    for _ in 0..99 {
+        let o = s.process(&mut st, &Z, &qd, &g, Some(&cmd));
+        assert_eq!(o.mode, Mode::SafeStop(Cause::Misses));
+    }
+    let mut last = s.process(&mut st, &Z, &qd, &g, Some(&cmd));
+    assert!(last.flags.contains(Flags::REARMED));
+    assert_eq!(last.mode, Mode::Armed);
+    let mut steps = 0;
+    while last.tau != cmd {
+        let o = s.process(&mut st, &Z, &qd, &g, Some(&cmd));
+        assert!((o.tau - last.tau).abs() <= V2::new(10.0, 5.0) + V2::repeat(1e-12));
+        last = o;
+        steps += 1;
+        assert!(steps < 100);
+    }
+    assert!(steps >= 7, "the ramp back took {steps} samples");
+    assert_eq!(st.counts.safe_stops, 1);
+    assert_eq!(st.counts.rearms, 1);
+    assert_eq!(st.counts.longest_miss_run, 40);
+}
+
+#[test]
+fn limits_latch_the_safe_stop_until_an_explicit_rearm() {
+    let s = layer();
+    for (q, qd, cause) in [
+        (V2::new(1.01, 0.0), Z, Cause::Position(0)),
+        (V2::new(0.0, -2.5), Z, Cause::Position(1)),
+        (V2::new(f64::NAN, 0.0), Z, Cause::Position(0)),
+        (Z, V2::new(0.0, 3.5), Cause::Velocity(1)),
+        (Z, V2::new(f64::NAN, 0.0), Cause::Velocity(0)),
+    ] {
+        let mut st = SafetyState::new();
+        let out = s.process(&mut st, &q, &qd, &Z, Some(&V2::new(1.0, 1.0)));
+        assert_eq!(out.mode, Mode::SafeStop(cause), "{q:?} {qd:?}");
+        assert!(out.flags.contains(Flags::LIMIT | Flags::SAFE_STOP));
+        assert!(out.tau.iter().all(|x| x.is_finite()));
+        // Back inside the limits with good commands: it stays stopped …
+        for _ in 0..500 {
+            let o = s.process(&mut st, &Z, &Z, &Z, Some(&V2::new(1.0, 1.0)));
+            assert_eq!(o.mode, Mode::SafeStop(cause));
+        }
+        // … until the operator re-arms it.
+        s.rearm(&mut st);
+        let o = s.process(&mut st, &Z, &Z, &Z, Some(&V2::new(1.0, 1.0)));
+        assert_eq!(o.mode, Mode::Armed);
+        assert_eq!(st.counts.limit_trips, 1);
+    }
+}
+
+/// The command sequence of a sampled loop whose error obeys eₖ = (1 − g) eₖ₋₁, scaled into
+/// N·m, plus optional white noise (a seeded LCG).
+fn loop_commands(g: f64, ticks: usize, noise: f64) -> Vec<V2> {
+    let mut e = 1.0;
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    (0..ticks)
+        .map(|_| {
+            e *= 1.0 - g;
+            let e = e.clamp(-5.0, 5.0);
+            V2::new(10.0 * e + noise * rnd(), -5.0 * e + noise * rnd())
+        })
+        .collect()
+}
+
+fn trips(cmds: &[V2]) -> Option<usize> {
+    let r = Reflex::<f64>::default();
+    let mut st = Default::default();
+    cmds.iter()
+        .position(|c| r.observe(&mut st, c, &V2::new(100.0, 50.0)))
+}
+
+#[test]
+fn the_reflex_trips_on_a_diverging_loop_and_not_on_a_stable_one() {
+    // g = 2.5 (the literal law at k = 0.6): it trips within a few samples.
+    let at = trips(&loop_commands(2.5, 200, 0.0)).expect("no trip at g = 2.5");
+    assert!(at < 12, "tripped only at sample {at}");
+    // Just past the boundary, g = 2.05, and once clipped into a square wave: it trips.
+    assert!(trips(&loop_commands(2.05, 400, 0.0)).is_some());
+    // Stable loops, smooth or ringing (g up to 1.8), with noise: never.
+    for g in [0.1, 0.25, 0.5, 1.0, 1.5, 1.8] {
+        assert_eq!(trips(&loop_commands(g, 5000, 0.0)), None, "g = {g}");
+        assert_eq!(trips(&loop_commands(g, 5000, 2.0)), None, "g = {g}, noise");
+    }
+    // White noise alone (increments of 1.6 % and 3.3 % of the limits), 100 000 samples: never.
+    let noise: Vec<V2> = loop_commands(0.0, 100_000, 4.0);
+    assert_eq!(trips(&noise), None);
+    // Smooth motion: a torque ramp and a sine.
+    let smooth: Vec<V2> = (0..5000)
+        .map(|k| V2::new(0.01 * k as f64, 40.0 * (k as f64 * 0.01).sin()))
+        .collect();
+    assert_eq!(trips(&smooth), None);
+}
+
+#[test]
+fn the_lowpass_smooths_a_step_with_its_time_constant() {
+    let mut c = SafetyConfig::new(limits(), 1e-3, V2::new(1.0, 1.0));
+    c.lowpass_hz = Some(10.0);
+    c.limits.torque_rate = V2::repeat(1e9);
+    let s = Safety::try_new(c).unwrap();
+    let mut st = SafetyState::new();
+    s.process(&mut st, &Z, &Z, &Z, Some(&Z));
+    let step = V2::new(50.0, 0.0);
+    let alpha = LowPass::<f64>::new(10.0, 1e-3).unwrap().alpha();
+    let mut y = 0.0;
+    for k in 1..=100 {
+        let out = s.process(&mut st, &Z, &Z, &Z, Some(&step));
+        y += alpha * (50.0 - y);
+        assert!((out.tau[0] - y).abs() < 1e-9, "sample {k}");
+    }
+    // After 1/(2π·10 Hz) ≈ 16 ms the output passed 1 − 1/e of the step.
+    let mut st = SafetyState::new();
+    s.process(&mut st, &Z, &Z, &Z, Some(&Z));
+    let at16 = (0..16)
+        .map(|_| s.process(&mut st, &Z, &Z, &Z, Some(&step)).tau[0])
+        .last()
+        .unwrap();
+    assert!(at16 > 0.6 * 50.0 && at16 < 0.68 * 50.0, "{at16}");
+}
+
+#[test]
+fn the_output_is_finite_whatever_the_input() {
+    let s = layer();
+    let mut st = SafetyState::new();
+    let weird = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e308,
+        -0.0,
+        5e-324,
+    ];
+    for (i, a) in weird.iter().enumerate() {
+        for b in weird {
+            let v = V2::new(*a, b);
+            let out = s.process(&mut st, &v, &v, &v, Some(&v));
+            assert!(out.tau.iter().all(|x| x.is_finite()), "{i}: {:?}", out.tau);
+            assert!(out.tau[0].abs() <= 100.0 && out.tau[1].abs() <= 50.0);
+        }
+    }
+}
