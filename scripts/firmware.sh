@@ -9,12 +9,27 @@
 #    host's, runs a closed loop on the target and counts instructions per step. A mismatch
 #    fails this script.
 #
+# Usage: bash scripts/firmware.sh [--prebuild]
+#   --prebuild   only the builds that need no golden vectors (the probe without the Panda, for
+#                each target), so that CI can make them while it runs clippy; then exit.
+#   FIRMWARE_SIZES=m4   code sizes for thumbv7em only; the Cortex-M0 and RISC-V builds are
+#                checked (`cargo check`: the controller compiles for them, no std, no alloc)
+#                instead of built. CI's setting; the default, all, measures all three.
+#
 # Route: where `rustup target list --installed` has the targets, plain `cargo build --target`.
 # Otherwise (no internet for rustup) Debian's rustc-web with rust-web-src: RUSTC_BOOTSTRAP=1
 # cargo build -Zbuild-std=core, linked by the rustup toolchain's rust-lld.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TARGETS=(thumbv7em-none-eabihf thumbv6m-none-eabi riscv32imac-unknown-none-elf)
+prebuild=false
+[ "${1:-}" = --prebuild ] && prebuild=true
+sizes=${FIRMWARE_SIZES:-all}
+case "$sizes" in
+  all) SIZED=("${TARGETS[@]}"); CHECKED=() ;;
+  m4) SIZED=(thumbv7em-none-eabihf); CHECKED=(thumbv6m-none-eabi riscv32imac-unknown-none-elf) ;;
+  *) echo "FIRMWARE_SIZES: \`$sizes\`: expected all or m4" >&2; exit 2 ;;
+esac
 say() { echo "== firmware: $*"; }
 
 need_apt=()
@@ -50,6 +65,20 @@ fi
 # One target directory for every firmware build (the probe's and the image's): core, its
 # builtins and the dependencies are built once per target, not once per workspace.
 fw_target="$PWD/target/firmware"
+check=("${build[@]}")
+check[1]=check
+for t in "${CHECKED[@]}"; do
+  say "armloop-controller checked for $t (the probe, no std, no alloc; FIRMWARE_SIZES=all builds it)"
+  (cd firmware/size-probe && "${check[@]}" --target "$t" --quiet --target-dir "$fw_target")
+done
+for t in "${SIZED[@]}"; do
+  say "the probe for $t"
+  (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --target-dir "$fw_target")
+done
+if $prebuild; then
+  say "prebuilt"
+  exit 0
+fi
 say "golden vectors and the Panda's chain from the host"
 # The dev profile's binary: the one `cargo test` has built already (float results do not
 # depend on the optimisation level: Rust never contracts or reorders float operations).
@@ -83,7 +112,7 @@ for line in sys.stdin:
 print(size["f32"], size["f64"])
 '
 }
-for t in "${TARGETS[@]}"; do
+for t in "${SIZED[@]}"; do
   # The probe builds armloop-controller (and armloop-shared) for the target, no std, no alloc.
   (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --target-dir "$fw_target")
   read -r f32 f64 < <(step_sizes "$t")

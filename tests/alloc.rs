@@ -1,7 +1,7 @@
 //! No heap allocation on the control path: 10⁴ controller steps (each law, f32 and f64) and
 //! 10⁴ plant steps under a counting global allocator, on the paper's arm and on the Panda.
 use armloop_rt::alloc_count::{this_thread as allocations, Counting};
-use armloop_scenario::build::{dispatch, ArmModel, Arms, Visit};
+use armloop_scenario::build::{dispatch_typed, ArmModel, Arms, VisitTyped};
 use armloop_scenario::Scenario;
 use armloop_scenario::{LawKind, Precision};
 
@@ -20,17 +20,14 @@ fn scenario(law: &str, precision: &str) -> Scenario {
 
 struct Steps(&'static str);
 
-impl Visit for Steps {
+impl VisitTyped for Steps {
     type Out = u64;
-    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+    fn visit<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         self,
         sc: &Scenario,
         arms: Arms<A, N, D>,
     ) -> u64 {
-        match sc.controller.precision {
-            Precision::F64 => count::<f64, A, N, D>(sc, &arms, self.0),
-            Precision::F32 => count::<f32, A, N, D>(sc, &arms, self.0),
-        }
+        count::<T, A, N, D>(sc, &arms, self.0)
     }
 }
 
@@ -60,7 +57,7 @@ fn count<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: us
 }
 
 fn steps_without_allocating(sc: Scenario, label: &'static str) {
-    let during = dispatch(&sc, Steps(label)).unwrap();
+    let during = dispatch_typed(&sc, Steps(label)).unwrap();
     assert_eq!(during, 0, "{label}: {during} allocations in 10^4 ticks");
 }
 

@@ -9,7 +9,7 @@
 //!   the controller and the safety layer: never a panic, never a non-finite torque applied.
 //!
 //! The same bodies run two ways: under libFuzzer (`fuzz/`, `cargo +nightly fuzz run
-//! controller_step`), and from [`drive`], a seeded generator that `tests/fuzz.rs` runs for a
+//! controller_step`), and from [`drive`], a seeded generator that `fuzz/tests/fuzz.rs` runs for a
 //! bounded count in CI (set `ARMLOOP_FUZZ_INPUTS` to run longer). Each body panics when an
 //! invariant fails, which both drivers report.
 use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};

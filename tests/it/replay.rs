@@ -1,6 +1,6 @@
 //! `armloop replay`: a recorded `sim` fed through its controller again is bit-identical, a
 //! changed gain gives the diff it should, an outage's ticks are named, and bad input gets one
-//! line and exit code 2. (The `run` directories are replayed in tests/ipc.rs, beside the runs
+//! line and exit code 2. (The `run` directories are replayed in tests/it/ipc.rs, beside the runs
 //! that make them.)
 use crate::common;
 use crate::common::armloop;

@@ -1,6 +1,6 @@
 //! Task-space computed torque: the `naive` baseline and the `exact` oracle.
 use crate::{ControlLaw, GuardedInverse, LawInput};
-use armloop_shared::{Real, SVector};
+use armloop_shared::{JointVector, Real};
 
 /// τ = M [Ĵ⁺ (Ẍd + Kv ė + Kp e − Ĵ̇ q̇) + (I − Ĵ⁺Ĵ) z] + h, z the posture acceleration.
 ///
@@ -16,7 +16,7 @@ impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for ComputedTo
         &self,
         input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
-    ) -> (SVector<T, N>, bool) {
+    ) -> (JointVector<T, N>, bool) {
         let r = input.gains.command(input.meas, input.reference) - input.jdot_qdot_hat;
         let (y, null, singular) = inverse.solve_with_null(input.j_hat, &r, &input.posture);
         (y + null, singular)

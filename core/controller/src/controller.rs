@@ -4,13 +4,15 @@ use crate::{
     ConfigError, ControlLaw, Field, Flags, Gains, GuardedInverse, JacobianModel, Law, LawInput,
     PaperLaw, Reference, StepError,
 };
-use armloop_shared::{Measurement, Real, SVector, SerialArm, ToolKinematics};
+use armloop_shared::{
+    JointVector, Kinematics, Measurement, Real, SVector, SerialArm, ToolKinematics, ToolTerms,
+};
 
 /// One step's output.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Command<T: Real, const N: usize> {
     /// Joint torques, N·m; always finite.
-    pub tau: SVector<T, N>,
+    pub tau: JointVector<T, N>,
     /// What happened in the step.
     pub flags: Flags,
     /// Why the step fell back to its defined output, if it did.
@@ -63,17 +65,17 @@ impl<T: Real, const N: usize, const D: usize> Default for ControllerState<T, N, 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Posture<T: Real, const N: usize> {
     /// The preferred joint position q₀, rad.
-    pub q0: SVector<T, N>,
+    pub q0: JointVector<T, N>,
     /// Position gains Kp₀, 1/s².
-    pub kp: SVector<T, N>,
+    pub kp: JointVector<T, N>,
     /// Velocity gains Kv₀, 1/s.
-    pub kv: SVector<T, N>,
+    pub kv: JointVector<T, N>,
 }
 
 impl<T: Real, const N: usize> Posture<T, N> {
     /// q₀ finite, gains finite and ≥ 0.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let ok = |v: &SVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
+        let ok = |v: &JointVector<T, N>| v.iter().all(|g| g.is_finite() && *g >= T::zero());
         if !self.q0.iter().all(|x| x.is_finite()) {
             return Err(ConfigError {
                 field: Field::PostureQ0,
@@ -97,7 +99,7 @@ impl<T: Real, const N: usize> Posture<T, N> {
 
     /// z at (q, q̇).
     #[inline]
-    pub fn acceleration(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SVector<T, N> {
+    pub fn acceleration(&self, q: &JointVector<T, N>, qd: &JointVector<T, N>) -> JointVector<T, N> {
         self.kp.component_mul(&(self.q0 - q)) - self.kv.component_mul(qd)
     }
 }
@@ -118,10 +120,62 @@ pub struct ControllerConfig<T: Real, A, const N: usize, const D: usize, K = A> {
     /// The guarded inverse of Ĵ.
     pub inverse: GuardedInverse<T>,
     /// Optional symmetric per-joint torque limits |τ_i| ≤ limit_i, N·m.
-    pub torque_limit: Option<SVector<T, N>>,
+    pub torque_limit: Option<JointVector<T, N>>,
     /// Online estimation of the scalar Jacobian error (None: none): it sets λ of the paper
     /// law, and corrects Ĵ for computed torque.
     pub estimator: Option<Estimator<T>>,
+    /// What a tool estimate needs of the kinematics model `K` (None: no tool estimate);
+    /// [`ControllerConfig::with_tool_kinematics`] sets it where `K` can carry a tool. The
+    /// [`ToolKinematics`] bound is there, not on the controller.
+    pub tool: Option<ToolModel<T, K, N, D>>,
+}
+
+/// The kinematics model's [`ToolKinematics::tool_terms`], taken where `K` implements it, so
+/// that a controller whose model cannot carry a tool needs no such bound.
+pub struct ToolModel<T: Real, K, const N: usize, const D: usize>(
+    #[allow(clippy::type_complexity)]
+    fn(&K, &JointVector<T, N>, &JointVector<T, N>, Option<&SVector<T, 3>>) -> ToolTerms<T, N, D>,
+);
+
+impl<T: Real, K: ToolKinematics<T, N, D>, const N: usize, const D: usize> ToolModel<T, K, N, D> {
+    /// `K`'s tool terms.
+    pub fn of() -> Self {
+        Self(K::tool_terms)
+    }
+}
+
+impl<T: Real, K, const N: usize, const D: usize> ToolModel<T, K, N, D> {
+    #[inline]
+    fn terms(
+        &self,
+        k: &K,
+        q: &JointVector<T, N>,
+        qd: &JointVector<T, N>,
+        p: Option<&SVector<T, 3>>,
+    ) -> ToolTerms<T, N, D> {
+        (self.0)(k, q, qd, p)
+    }
+}
+
+impl<T: Real, K, const N: usize, const D: usize> Clone for ToolModel<T, K, N, D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T: Real, K, const N: usize, const D: usize> Copy for ToolModel<T, K, N, D> {}
+
+impl<T: Real, K, const N: usize, const D: usize> PartialEq for ToolModel<T, K, N, D> {
+    fn eq(&self, other: &Self) -> bool {
+        // The same function: one `K` has one `tool_terms`.
+        core::ptr::fn_addr_eq(self.0, other.0)
+    }
+}
+
+impl<T: Real, K, const N: usize, const D: usize> core::fmt::Debug for ToolModel<T, K, N, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("ToolModel")
+    }
 }
 
 impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D, K> {
@@ -136,7 +190,17 @@ impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D,
             inverse: GuardedInverse::default(),
             torque_limit: None,
             estimator: None,
+            tool: None,
         }
+    }
+
+    /// With the kinematics model's tool terms, for a tool estimate.
+    pub fn with_tool_kinematics(mut self) -> Self
+    where
+        K: ToolKinematics<T, N, D>,
+    {
+        self.tool = Some(ToolModel::of());
+        self
     }
 
     /// Checks every value, in the precision `T` it will run in; the error names the field as
@@ -152,7 +216,7 @@ impl<T: Real, A, K, const N: usize, const D: usize> ControllerConfig<T, A, N, D,
             PaperLaw::with_relaxation(p.relaxation)?;
         }
         let tool = self.estimator.as_ref().is_some_and(|e| e.tool.is_some());
-        if tool && !matches!(self.jacobian, JacobianModel::Parametric(_)) {
+        if tool && (!matches!(self.jacobian, JacobianModel::Parametric(_)) || self.tool.is_none()) {
             return Err(ConfigError {
                 field: Field::ControllerToolEstimate,
                 reason: "a tool estimate needs the controller's own kinematics model \
@@ -184,7 +248,7 @@ pub struct Controller<T: Real, A, const N: usize, const D: usize, K = A> {
 impl<T: Real, A, K, const N: usize, const D: usize> Controller<T, A, N, D, K>
 where
     A: SerialArm<T, N, D>,
-    K: ToolKinematics<T, N, D>,
+    K: Kinematics<T, N, D>,
 {
     /// Validates `config` (see [`ControllerConfig::validate`]).
     pub fn try_new(config: ControllerConfig<T, A, N, D, K>) -> Result<Self, ConfigError> {
@@ -240,7 +304,28 @@ where
         r: &Reference<T, D>,
     ) -> Command<T, N> {
         let terms = self.config.model.terms(&m.q, &m.qd);
-        let (mut j_hat, mut jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
+        // A tool estimate's terms, from one pass of the controller's own kinematics: Ĵ, Φ, and
+        // Ĵ with the estimated tool where computed torque uses it (the paper law keeps the
+        // model's Ĵ, below).
+        let tool_terms = match (
+            &self.config.jacobian,
+            &self.config.estimator,
+            &self.config.tool,
+        ) {
+            (JacobianModel::Parametric(k), Some(e), Some(tool)) if e.tool.is_some() => {
+                let s = state.estimate.get_or_insert_with(|| e.state());
+                let p = e
+                    .tool_estimate(s)
+                    .filter(|&(_, ok)| ok && matches!(self.config.law, Law::ComputedTorque(_)))
+                    .map(|(p, _)| p);
+                Some(tool.terms(k, &m.q, &m.qd, p.as_ref()))
+            }
+            _ => None,
+        };
+        let (mut j_hat, mut jdot_qdot_hat) = match &tool_terms {
+            Some(t) => (t.model.jacobian, t.model.jdot_qdot),
+            None => self.config.jacobian.estimate(&terms, &m.q, &m.qd),
+        };
         let mut adapted = false;
         // Ĵ is the learned one this step (tool offset or Broyden).
         let mut learned = false;
@@ -258,19 +343,10 @@ where
                 jdot_qdot_hat += c * jdot_qdot_hat;
                 learned = true;
             }
-            // Φ only where a tool estimator will use it (it costs a kinematics pass).
-            let tool = match &self.config.jacobian {
-                JacobianModel::Parametric(k) if e.tool.is_some() => {
-                    Some((k, k.tool_regressor(&m.q, &m.qd)))
-                }
-                _ => None,
-            };
-            if let (Some((k, _)), Some((p, true))) = (&tool, e.tool_estimate(s)) {
-                if use_learned {
-                    let with = k.with_tool(&p).kinematics(&m.q, &m.qd);
-                    (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
-                    learned = true;
-                }
+            // Ĵ with the estimated tool, once the estimate has converged (computed torque only).
+            if let Some(with) = tool_terms.as_ref().and_then(|t| t.with_tool) {
+                (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
+                learned = true;
             }
             // The scalar sample is of the Ĵ the law uses this step (θ̂ then scales it).
             let jq = if learned { j_hat * m.qd } else { model_jq };
@@ -287,8 +363,8 @@ where
             }
             // Then the learners take this sample, against the model's prediction.
             e.observe_broyden(s, &model_jq, &m.xd);
-            if let Some((_, phi)) = &tool {
-                e.observe_tool(s, phi, &(m.xd - model_jq));
+            if let Some(t) = &tool_terms {
+                e.observe_tool(s, &t.regressor, &(m.xd - model_jq));
             }
         }
         let input = LawInput {

@@ -1,6 +1,6 @@
 //! What the controller believes the Jacobian is.
 use crate::{ConfigError, Field};
-use armloop_shared::{ArmTerms, Kinematics, Real, SMatrix, SVector};
+use armloop_shared::{ArmTerms, Jacobian, JointVector, Kinematics, Real, TaskVector};
 
 /// The controller's estimate Ĵ, given the terms of its dynamics model.
 ///
@@ -38,9 +38,9 @@ impl<T: Real, K> JacobianModel<T, K> {
     pub fn estimate<const N: usize, const D: usize>(
         &self,
         terms: &ArmTerms<T, N, D>,
-        q: &SVector<T, N>,
-        qd: &SVector<T, N>,
-    ) -> (SMatrix<T, D, N>, SVector<T, D>)
+        q: &JointVector<T, N>,
+        qd: &JointVector<T, N>,
+    ) -> (Jacobian<T, D, N>, TaskVector<T, D>)
     where
         K: Kinematics<T, N, D>,
     {

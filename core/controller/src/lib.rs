@@ -4,6 +4,7 @@
 #![deny(missing_docs)]
 
 pub mod computed_torque;
+pub mod control_law;
 pub mod controller;
 pub mod estimate;
 pub mod flags;
@@ -18,12 +19,13 @@ pub mod tracker;
 pub mod trajectory;
 
 pub use computed_torque::ComputedTorque;
+pub use control_law::{ControlLaw, LawInput};
 pub use controller::{Command, Controller, ControllerConfig, ControllerState, Posture};
 pub use flags::{ConfigError, Field, Flags, StepError};
 pub use gains::Gains;
 pub use inverse::GuardedInverse;
 pub use jacobian_error::JacobianModel;
-pub use law::{ControlLaw, Law, LawInput};
+pub use law::Law;
 pub use paper::PaperLaw;
 pub use resume::{Resume, ResumeState};
 pub use tracker::{Tracker, TrackerState};

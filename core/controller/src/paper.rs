@@ -1,6 +1,6 @@
 //! The paper's law, eq. 19, with a relaxation gain.
 use crate::{ConfigError, ControlLaw, Field, GuardedInverse, LawInput};
-use armloop_shared::{Real, SVector};
+use armloop_shared::{JointVector, Real};
 
 /// τ = M [ λ Ĵ⁺ (Ẍd − Ẍ + Kv ė + Kp e) + q̈ + (I − Ĵ⁺Ĵ)(z − q̈) ] + h, with e = e(Xd, X) and
 /// z the posture acceleration.
@@ -78,7 +78,7 @@ impl<T: Real, const N: usize, const D: usize> ControlLaw<T, N, D> for PaperLaw<T
         &self,
         input: &LawInput<'_, T, N, D>,
         inverse: &GuardedInverse<T>,
-    ) -> (SVector<T, N>, bool) {
+    ) -> (JointVector<T, N>, bool) {
         let residual = input.gains.command(input.meas, input.reference) - input.meas.xdd;
         let z = input.posture - input.meas.qdd;
         let (y, null, singular) = inverse.solve_with_null(input.j_hat, &residual, &z);

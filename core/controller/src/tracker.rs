@@ -6,7 +6,7 @@
 //! (`&mut`): the same tracker can step any number of runs.
 use crate::estimate::EstimateReport;
 use crate::{Command, Controller, ControllerState, Reference, Resume, ResumeState, Trajectory};
-use armloop_shared::{Measurement, Real, SerialArm, ToolKinematics};
+use armloop_shared::{Measurement, Real, SerialArm};
 
 /// A controller, its reference and its clock's policy; `T` is the controller's scalar, the
 /// measurements come in f64.
@@ -51,9 +51,7 @@ impl<T: Real, const N: usize, const D: usize> TrackerState<T, N, D> {
     }
 }
 
-impl<T: Real, A: SerialArm<T, N, D> + ToolKinematics<T, N, D>, const N: usize, const D: usize>
-    Tracker<T, A, N, D>
-{
+impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracker<T, A, N, D> {
     /// A tracker of `trajectory` by `controller`, its clock resuming by `resume`.
     pub fn new(
         controller: Controller<T, A, N, D>,

@@ -43,6 +43,33 @@ pub trait ToolKinematics<T: Real, const N: usize, const D: usize>:
     fn tool_regressor(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> SMatrix<T, D, 3>;
     /// This model with its task point moved by `p` in the tip frame.
     fn with_tool(&self, p: &SVector<T, 3>) -> Self;
+
+    /// What a tool estimate needs in one step, together so that a model can share its work
+    /// between them: this model's X, J, J̇q̇, its Φ, and, for an offset `p`, the kinematics of
+    /// the model with its tip moved by `p`. Equal, bit for bit, to the three calls apart.
+    fn tool_terms(
+        &self,
+        q: &SVector<T, N>,
+        qd: &SVector<T, N>,
+        p: Option<&SVector<T, 3>>,
+    ) -> ToolTerms<T, N, D> {
+        ToolTerms {
+            model: self.kinematics(q, qd),
+            regressor: self.tool_regressor(q, qd),
+            with_tool: p.map(|p| self.with_tool(p).kinematics(q, qd)),
+        }
+    }
+}
+
+/// The terms of a tool estimate at one state ([`ToolKinematics::tool_terms`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolTerms<T: Real, const N: usize, const D: usize> {
+    /// The model's own X, J, J̇q̇.
+    pub model: TaskKinematics<T, N, D>,
+    /// Φ(q, q̇).
+    pub regressor: SMatrix<T, D, 3>,
+    /// The kinematics with the tip moved by the offset asked for.
+    pub with_tool: Option<TaskKinematics<T, N, D>>,
 }
 
 /// Task-space kinematics of an arm with `N` joints and a task of `D` dimensions. A model of

@@ -151,3 +151,49 @@ fn f32_model_agrees_with_f64() {
         }
     }
 }
+
+#[test]
+fn a_chain_data_filled_once_holds_what_each_algorithm_would_compute() {
+    // Pinocchio's Model/Data split: `update` fills the placements once; the tip, the joint
+    // frames and J made from them are those of the standalone calls, to the bit.
+    use armloop_shared::{Chain, ChainData, FrameSpec, JointSpec};
+    let z = [0.0, 0.0, 1.0];
+    let y = [0.0, 1.0, 0.0];
+    let joints = [
+        JointSpec::revolute(z, FrameSpec::identity(), 2.0, [0.3, 0.0, 0.0]),
+        JointSpec::revolute(
+            y,
+            FrameSpec::translation([0.4, 0.0, 0.1]),
+            1.5,
+            [0.2, 0.1, 0.0],
+        ),
+        JointSpec::revolute(
+            z,
+            FrameSpec::translation([0.3, 0.05, 0.0]),
+            1.0,
+            [0.1, 0.0, 0.05],
+        ),
+    ];
+    let chain = Chain::<f64, 3>::new(
+        &joints,
+        &FrameSpec::translation([0.1, 0.0, 0.0]),
+        [0.0, 0.0, -9.81],
+    )
+    .unwrap();
+    let q = SVector::<f64, 3>::new(0.3, -0.7, 1.1);
+    let mut data = ChainData::default();
+    chain.update(&mut data, &q);
+    assert_eq!(data.local, chain.local_placements(&q));
+    assert_eq!(data.world, chain.world_placements(&data.local));
+    assert_eq!(data.tip, chain.forward_kinematics_frame(&q));
+    assert_eq!(
+        chain.jacobian_from(&data.world, &data.tip.pos),
+        chain.jacobian6(&q)
+    );
+    assert_eq!(chain.data_at(&q), data);
+    // A new q refills every placement.
+    let q2 = q * 0.5;
+    chain.update(&mut data, &q2);
+    assert_eq!(data.tip, chain.forward_kinematics_frame(&q2));
+    assert_ne!(data.tip, chain.forward_kinematics_frame(&q));
+}

@@ -6,7 +6,7 @@
 //! and the sender. Implementations: iceoryx2 shared memory, UDP and Unix datagram sockets in
 //! `armloop-ipc`, and `testing::ScriptedLink` / `testing::ScriptedPlant` (the `testing`
 //! feature), in-process transports on a virtual clock for deterministic tests of the loops' policy.
-//! The same test body runs on every real transport (`tests/ipc.rs`).
+//! The same test body runs on every real transport (`tests/it/ipc.rs`).
 use armloop_shared::msg::{PlantState, TorqueCommand};
 
 /// What a link was doing when it failed.

@@ -184,6 +184,21 @@ where
             arm.jacobian(&q),
             "{name}: a zero tool"
         );
+        // A tool estimate's terms in one pass (a chain's one ChainData) are the three calls
+        // apart, bit for bit: sharing the placements changes no number.
+        let tt = arm.tool_terms(&q, &qd, Some(&p));
+        assert_eq!(
+            tt.model,
+            arm.kinematics(&q, &qd),
+            "{name}: tool_terms().model"
+        );
+        assert_eq!(tt.regressor, phi, "{name}: tool_terms().regressor");
+        assert_eq!(
+            tt.with_tool,
+            Some(tool.kinematics(&q, &qd)),
+            "{name}: tool_terms().with_tool"
+        );
+        assert_eq!(arm.tool_terms(&q, &qd, None).with_tool, None);
     }
 }
 

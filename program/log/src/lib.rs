@@ -5,6 +5,7 @@ mod error;
 #[cfg(feature = "plot")]
 mod plot;
 mod points;
+mod report;
 mod row;
 mod sink;
 mod summary;
@@ -14,6 +15,7 @@ pub use error::LogError;
 #[cfg(feature = "plot")]
 pub use plot::*;
 pub use points::{PlotPoint, PlotPoints, PLOT_FLOOR};
+pub use report::{write_report, write_summary};
 pub use row::*;
-pub use sink::{write_all, write_report, write_summary, LogSink};
+pub use sink::{write_all, LogSink};
 pub use summary::*;

@@ -1,5 +1,7 @@
-//! A run's log written as it goes, and the atomic report writers.
-use crate::{CsvLog, Log, PlotPoints, Row, SafetyReport, Summarizer, Summary, TrackingBound};
+//! A run's log written as it goes, in bounded memory.
+use crate::{
+    write_summary, CsvLog, Log, PlotPoints, Row, SafetyReport, Summarizer, Summary, TrackingBound,
+};
 use armloop_plant::Status;
 use std::path::Path;
 
@@ -112,20 +114,6 @@ impl LogSink {
         )?;
         Ok(s)
     }
-}
-
-/// Writes a report whole or not at all, refusing a symlink at its name
-/// ([`armloop_io::out::write_atomic`]).
-pub fn write_report(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> std::io::Result<()> {
-    armloop_io::out::write_atomic(path.as_ref(), bytes.as_ref())
-        .map_err(|e| std::io::Error::other(e.to_string()))
-}
-
-/// Writes `summary.json`.
-pub fn write_summary(path: &Path, s: &Summary) -> std::io::Result<()> {
-    let mut text = serde_json::to_string_pretty(s).map_err(std::io::Error::other)?;
-    text.push('\n');
-    write_report(path, text.as_bytes())
 }
 
 /// Writes the CSV, the summary and the plot of a run into `dir`.

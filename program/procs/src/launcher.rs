@@ -302,14 +302,19 @@ pub fn run(
         }
     };
     let children = [what(&plant_status), what(&ctl_status)];
-    let read = |name: &str| -> Result<String, String> {
-        armloop_io::read::read_text(&out.join(name), armloop_io::read::JSON)
-            .map_err(|e| format!("{name}: {}", e.reason()))
-    };
-    let plant_report = read("timing.json")
-        .and_then(|t| serde_json::from_str::<PlantReport>(&t).map_err(|e| e.to_string()));
-    let controller_report = read("controller.json")
-        .and_then(|t| serde_json::from_str::<ControllerReport>(&t).map_err(|e| e.to_string()));
+    // A report that is missing or not what its process writes: why, for run.json.
+    fn report<R: serde::de::DeserializeOwned>(out: &Path, name: &str) -> Result<R, ProcError> {
+        let path = out.join(name);
+        let why = |why: String| ProcError::Report {
+            path: name.to_string(),
+            why,
+        };
+        let text = armloop_io::read::read_text(&path, armloop_io::read::JSON)
+            .map_err(|e| why(e.reason().to_string()))?;
+        serde_json::from_str(&text).map_err(|e| why(e.to_string()))
+    }
+    let plant_report = report::<PlantReport>(out, "timing.json");
+    let controller_report = report::<ControllerReport>(out, "controller.json");
     let (plant_report, controller_report) = match (plant_report, controller_report) {
         (Ok(p), Ok(c)) => (p, c),
         (p, c) => {

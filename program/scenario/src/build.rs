@@ -319,15 +319,33 @@ fn initial_joints_chain<const N: usize, const D: usize>(
         )
     })?;
     within_limits::<Chain<f64, N>, N, D>(arm, &q, &SVector::zeros())
-        .map_err(|m| err("start", m))?;
+        .map_err(|m| err("start", m.to_string()))?;
     Ok(q)
+}
+
+/// A joint outside its limits (less a margin): which (from 1), where, and the limits.
+struct OutsideLimits {
+    joint: usize,
+    at: f64,
+    lower: f64,
+    upper: f64,
+}
+
+impl std::fmt::Display for OutsideLimits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "joint {} at {:.3} is outside its limits [{:.3}, {:.3}]",
+            self.joint, self.at, self.lower, self.upper
+        )
+    }
 }
 
 fn within_limits<A: ArmModel<N, D>, const N: usize, const D: usize>(
     arm: &A,
     q: &SVector<f64, N>,
     margin: &SVector<f64, N>,
-) -> Result<(), String> {
+) -> Result<(), OutsideLimits> {
     for i in 0..N {
         let Limits {
             lower: lo,
@@ -335,11 +353,12 @@ fn within_limits<A: ArmModel<N, D>, const N: usize, const D: usize>(
             ..
         } = arm.limits(i);
         if q[i] < lo + margin[i] || q[i] > hi - margin[i] {
-            return Err(format!(
-                "joint {} at {:.3} is outside its limits [{lo:.3}, {hi:.3}]",
-                i + 1,
-                q[i],
-            ));
+            return Err(OutsideLimits {
+                joint: i + 1,
+                at: q[i],
+                lower: lo,
+                upper: hi,
+            });
         }
     }
     Ok(())
@@ -586,7 +605,10 @@ pub fn controller<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             None => safety_limits(sc, arms)?.torque.map(T::lit),
         }),
         estimator: estimator::<T>(sc)?,
-    };
+        tool: None,
+    }
+    // Every arm the shell runs can carry a tool.
+    .with_tool_kinematics();
     Controller::try_new(config).map_err(|e| config_error(e, sc.controller.precision))
 }
 

@@ -42,7 +42,7 @@ impl Base {
     ) -> Result<Scenario, PointError> {
         let mut v = self.value.clone();
         for (a, x) in axes.iter().zip(values) {
-            set(&mut v, &a.path, x).map_err(|section| PointError::NotASection {
+            set(&mut v, &a.path, x).map_err(|Section(section)| PointError::NotASection {
                 flag: flag.to_string(),
                 path: a.path.clone(),
                 value: x.to_string(),
@@ -65,11 +65,13 @@ impl Base {
 /// Sets the dotted `path` of `root` to `x`, creating tables on the way (a section the file
 /// left out); an integer where the file had one. The error is the section on the way that is
 /// a value, not a table.
-fn set(root: &mut toml::Value, path: &str, x: &Value) -> Result<(), String> {
+fn set(root: &mut toml::Value, path: &str, x: &Value) -> Result<(), Section> {
     let parts: Vec<&str> = path.split('.').collect();
     let mut at = root;
     for (i, p) in parts.iter().enumerate() {
-        let table = at.as_table_mut().ok_or_else(|| parts[..i].join("."))?;
+        let table = at
+            .as_table_mut()
+            .ok_or_else(|| Section(parts[..i].join(".")))?;
         if i + 1 == parts.len() {
             let new = match x {
                 Value::Text(s) => toml::Value::String(s.clone()),
@@ -89,6 +91,9 @@ fn set(root: &mut toml::Value, path: &str, x: &Value) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// The part of a dotted path that is a value, not a section.
+struct Section(String);
 
 /// A point of a grid that is not a scenario.
 #[derive(Debug)]

@@ -79,6 +79,35 @@ pub enum RangeError {
     Everything(u64),
 }
 
+impl fmt::Display for RangeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Inverted(i, a, b) => write!(
+                f,
+                "`unstepped` range {i}, [{a}, {b}], is inverted (its first tick is after its last)"
+            ),
+            Self::Beyond(i, a, b) => write!(
+                f,
+                "`unstepped` range {i}, [{a}, {b}], reaches beyond any tick a log holds (2^62): \
+                 it would leave nothing to replay"
+            ),
+            Self::Overlap(x, y) => write!(
+                f,
+                "`unstepped` ranges [{}, {}] and [{}, {}] overlap (a controller records each \
+                 skipped state once)",
+                x[0], x[1], y[0], y[1]
+            ),
+            Self::Everything(rows) => write!(
+                f,
+                "its `unstepped` ranges cover every tick of the log ({rows} rows): there is \
+                 nothing to replay"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for RangeError {}
+
 impl fmt::Display for ReplayError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -122,29 +151,7 @@ impl fmt::Display for ReplayError {
             Self::Field { path, field } => {
                 write!(f, "{path}: `{field}` is not what armloop writes")
             }
-            Self::Range { path, what } => match what {
-                RangeError::Inverted(i, a, b) => write!(
-                    f,
-                    "{path}: `unstepped` range {i}, [{a}, {b}], is inverted (its first tick is \
-                     after its last)"
-                ),
-                RangeError::Beyond(i, a, b) => write!(
-                    f,
-                    "{path}: `unstepped` range {i}, [{a}, {b}], reaches beyond any tick a log \
-                     holds (2^62): it would leave nothing to replay"
-                ),
-                RangeError::Overlap(x, y) => write!(
-                    f,
-                    "{path}: `unstepped` ranges [{}, {}] and [{}, {}] overlap (a controller \
-                     records each skipped state once)",
-                    x[0], x[1], y[0], y[1]
-                ),
-                RangeError::Everything(rows) => write!(
-                    f,
-                    "{path}: its `unstepped` ranges cover every tick of the log ({rows} rows): \
-                     there is nothing to replay"
-                ),
-            },
+            Self::Range { path, what } => write!(f, "{path}: {what}"),
             Self::Read(e) => write!(f, "{e}"),
             Self::Write { path, source } => write!(f, "{path}: {source}"),
             Self::Each(why) => write!(f, "{why}"),
@@ -160,6 +167,7 @@ impl std::error::Error for ReplayError {
             Self::Json { source, .. } => Some(source),
             Self::Read(e) => Some(e),
             Self::Write { source, .. } => Some(source),
+            Self::Range { what, .. } => Some(what),
             _ => None,
         }
     }

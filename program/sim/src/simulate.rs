@@ -8,7 +8,7 @@ use armloop_log::{EstimateRow, Log, Row, SafetyReport};
 use armloop_plant::{run_each, Plant, Status, TickOutput};
 use armloop_scenario::build::{self, ArmModel, Arms, Visit, VisitTyped};
 use armloop_scenario::{FaultSpec, Scenario, ScenarioError};
-use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm, ToolKinematics};
+use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
 
 /// A [`Tracker`] with its state, stepping on the plant's f64 measurements and answering in
 /// the plant's and the log's terms: what `sim`, replay and the controller process step.
@@ -19,9 +19,7 @@ pub struct Tracking<T: Real, A, const N: usize, const D: usize> {
     pub state: TrackerState<T, N, D>,
 }
 
-impl<T: Real, A: SerialArm<T, N, D> + ToolKinematics<T, N, D>, const N: usize, const D: usize>
-    Tracking<T, A, N, D>
-{
+impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracking<T, A, N, D> {
     /// `tracker` from its start.
     pub fn new(tracker: Tracker<T, A, N, D>) -> Self {
         Self {

@@ -33,7 +33,7 @@ pub enum Error {
     Threads {
         /// Threads asked for.
         asked: usize,
-        /// The most allowed ([`crate::run::MAX_THREADS_PER_CPU`] × `cpus`).
+        /// The most allowed (`MAX_THREADS_PER_CPU` of the runner × `cpus`).
         max: usize,
         /// CPUs available.
         cpus: usize,
@@ -100,7 +100,7 @@ impl fmt::Display for Error {
             Error::Threads { asked, max, cpus } => write!(
                 f,
                 "--threads {asked}: at most {max} ({} per CPU, {cpus} CPUs here)",
-                crate::run::MAX_THREADS_PER_CPU
+                max / (*cpus).max(1)
             ),
             Error::Scenario(e) | Error::Point(e) => write!(f, "{e}"),
             Error::Read(e) => write!(f, "{e}"),

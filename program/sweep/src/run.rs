@@ -148,6 +148,26 @@ pub enum RunError<E> {
     Done(E),
 }
 
+impl<E: std::fmt::Display> std::fmt::Display for RunError<E> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Threads { asked, max } => write!(f, "--threads {asked}: at most {max}"),
+            Self::Pool(e) => write!(f, "the thread pool: {e}"),
+            Self::Done(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl<E: std::error::Error + 'static> std::error::Error for RunError<E> {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Threads { .. } => None,
+            Self::Pool(e) => Some(e),
+            Self::Done(e) => Some(e),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

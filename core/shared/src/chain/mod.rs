@@ -1,7 +1,8 @@
 //! A serial chain built from data: `N` revolute or prismatic joints, each carrying the merged
 //! rigid body of its link, and a tip frame.
 //!
-//! One algorithm per file, on the notation of [`spatial`](crate::spatial):
+//! One algorithm per file, on the notation of [`spatial`](crate::spatial), and a workspace
+//! ([`ChainData`]) that holds the placements at one q for all of them:
 //! [`fk`] (placements and the tip frame), [`jacobian`] (the 6×N geometric Jacobian),
 //! [`bias_acceleration`] (J̇q̇), [`rnea`] (inverse dynamics, h and G), [`crba`] (M), and
 //! [`forward_dynamics`] (q̈ from τ by a Cholesky solve of M). [`task`](crate::task) maps the
@@ -19,10 +20,13 @@
 mod arm;
 pub mod bias_acceleration;
 pub mod crba;
+mod data;
 pub mod fk;
 pub mod forward_dynamics;
 pub mod jacobian;
 pub mod rnea;
+
+pub use data::ChainData;
 
 use crate::spatial::{Inertia, Mat3, Motion, Placement, Vec3};
 use crate::Real;
