@@ -5,7 +5,8 @@ use crate::{
     PaperLaw, Reference, StepError,
 };
 use armloop_shared::{
-    JointVector, Kinematics, Measurement, Real, SVector, SerialArm, ToolKinematics, ToolTerms,
+    Jacobian, JointVector, Kinematics, Measurement, Real, SMatrix, SVector, SerialArm, TaskVector,
+    ToolKinematics, ToolTerms,
 };
 
 /// One step's output.
@@ -296,6 +297,29 @@ where
         cmd
     }
 
+    /// The tool estimate's share of a step, out of line so that a step without one carries
+    /// none of its frame: Φ, and Ĵ, Ĵ̇q̇ with the estimated tool where computed torque uses it.
+    #[inline(never)]
+    #[allow(clippy::type_complexity)]
+    fn tool_step(
+        &self,
+        k: &K,
+        tool: &ToolModel<T, K, N, D>,
+        e: &Estimator<T>,
+        s: &EstimatorState<T, D>,
+        m: &Measurement<T, N, D>,
+    ) -> (
+        SMatrix<T, D, 3>,
+        Option<(Jacobian<T, D, N>, TaskVector<T, D>)>,
+    ) {
+        let p = e
+            .tool_estimate(s)
+            .filter(|&(_, ok)| ok && matches!(self.config.law, Law::ComputedTorque(_)))
+            .map(|(p, _)| p);
+        let t = tool.terms(k, &m.q, &m.qd, p.as_ref());
+        (t.regressor, t.with_tool.map(|w| (w.jacobian, w.jdot_qdot)))
+    }
+
     #[inline]
     fn linearise(
         &self,
@@ -304,28 +328,7 @@ where
         r: &Reference<T, D>,
     ) -> Command<T, N> {
         let terms = self.config.model.terms(&m.q, &m.qd);
-        // A tool estimate's terms, from one pass of the controller's own kinematics: Ĵ, Φ, and
-        // Ĵ with the estimated tool where computed torque uses it (the paper law keeps the
-        // model's Ĵ, below).
-        let tool_terms = match (
-            &self.config.jacobian,
-            &self.config.estimator,
-            &self.config.tool,
-        ) {
-            (JacobianModel::Parametric(k), Some(e), Some(tool)) if e.tool.is_some() => {
-                let s = state.estimate.get_or_insert_with(|| e.state());
-                let p = e
-                    .tool_estimate(s)
-                    .filter(|&(_, ok)| ok && matches!(self.config.law, Law::ComputedTorque(_)))
-                    .map(|(p, _)| p);
-                Some(tool.terms(k, &m.q, &m.qd, p.as_ref()))
-            }
-            _ => None,
-        };
-        let (mut j_hat, mut jdot_qdot_hat) = match &tool_terms {
-            Some(t) => (t.model.jacobian, t.model.jdot_qdot),
-            None => self.config.jacobian.estimate(&terms, &m.q, &m.qd),
-        };
+        let (mut j_hat, mut jdot_qdot_hat) = self.config.jacobian.estimate(&terms, &m.q, &m.qd);
         let mut adapted = false;
         // Ĵ is the learned one this step (tool offset or Broyden).
         let mut learned = false;
@@ -343,9 +346,17 @@ where
                 jdot_qdot_hat += c * jdot_qdot_hat;
                 learned = true;
             }
-            // Ĵ with the estimated tool, once the estimate has converged (computed torque only).
-            if let Some(with) = tool_terms.as_ref().and_then(|t| t.with_tool) {
-                (j_hat, jdot_qdot_hat) = (with.jacobian, with.jdot_qdot);
+            // A tool estimate's terms (out of line: a step without one carries none of its
+            // frame): Φ, and Ĵ with the estimated tool once the estimate has converged
+            // (computed torque only), from one pass of the controller's own kinematics.
+            let tool = match (&self.config.jacobian, &self.config.tool) {
+                (JacobianModel::Parametric(k), Some(tool)) if e.tool.is_some() => {
+                    Some(self.tool_step(k, tool, e, s, m))
+                }
+                _ => None,
+            };
+            if let Some((_, Some(with))) = tool {
+                (j_hat, jdot_qdot_hat) = with;
                 learned = true;
             }
             // The scalar sample is of the Ĵ the law uses this step (θ̂ then scales it).
@@ -363,8 +374,8 @@ where
             }
             // Then the learners take this sample, against the model's prediction.
             e.observe_broyden(s, &model_jq, &m.xd);
-            if let Some(t) = &tool_terms {
-                e.observe_tool(s, &t.regressor, &(m.xd - model_jq));
+            if let Some((phi, _)) = &tool {
+                e.observe_tool(s, phi, &(m.xd - model_jq));
             }
         }
         let input = LawInput {

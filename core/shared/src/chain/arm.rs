@@ -149,7 +149,9 @@ impl<T: Real, const N: usize> Dynamics<T, N> for Chain<T, N> {
 
 impl<T: Real, const N: usize, const D: usize> SerialArm<T, N, D> for Chain<T, N> {
     fn terms(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> ArmTerms<T, N, D> {
-        let ChainData { local, world, tip } = self.data_at(q);
+        let local = self.local_placements(q);
+        let world = self.world_placements(&local);
+        let tip = self.tip_placement(&world);
         let pass = self.rnea_on(&local, qd, &SVector::zeros(), true);
         // The pass's acceleration carries the base's −g; J̇q̇ wants it without: take off −g
         // seen in the last joint's frame.

@@ -32,16 +32,16 @@ impl<T: Real, const N: usize> Chain<T, N> {
     /// Fills `data` at `q`: the local placements, then the world ones, then the tip.
     #[inline]
     pub fn update(&self, data: &mut ChainData<T, N>, q: &SVector<T, N>) {
-        data.local = self.local_placements(q);
-        data.world = self.world_placements(&data.local);
-        data.tip = self.tip_placement(&data.world);
+        *data = self.data_at(q);
     }
 
-    /// A workspace filled at `q` ([`Chain::update`]).
+    /// A workspace filled at `q` ([`Chain::update`]), built in place (no placement is written
+    /// twice).
     #[inline]
     pub fn data_at(&self, q: &SVector<T, N>) -> ChainData<T, N> {
-        let mut d = ChainData::default();
-        self.update(&mut d, q);
-        d
+        let local = self.local_placements(q);
+        let world = self.world_placements(&local);
+        let tip = self.tip_placement(&world);
+        ChainData { local, world, tip }
     }
 }
