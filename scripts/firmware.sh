@@ -75,6 +75,10 @@ for t in "${SIZED[@]}"; do
   say "the probe for $t"
   (cd firmware/size-probe && "${build[@]}" --target "$t" --quiet --target-dir "$fw_target")
 done
+# The image's own dependencies (the image itself needs the golden vectors).
+say "the QEMU image's dependencies"
+(cd firmware && "${build[@]}" --quiet --target-dir "$fw_target" \
+  -p cortex-m -p cortex-m-rt -p cortex-m-semihosting -p armloop-controller)
 if $prebuild; then
   say "prebuilt"
   exit 0

@@ -94,6 +94,29 @@ fn both_succeed(plant: Child, controller: Child, limit: Duration) -> (Output, Ou
     (p, c)
 }
 
+/// Runs `body` again, up to three times in all, when it fails only because the host did not
+/// hold the rate (the plant missed commands: this VM stalls for milliseconds, and a run of
+/// 40 misses is a safe stop). The loops' policy on misses is judged on the virtual clock
+/// (`engine/rt/tests/policy.rs`); here the host's timing is retried, every other failure fails
+/// at once.
+fn retry_host_stalls(name: &str, body: impl Fn()) {
+    for attempt in 1..=3 {
+        let Err(e) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(&body)) else {
+            return;
+        };
+        let msg = e
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default();
+        let stall = msg.contains("missed commands") || msg.contains("most ticks missed");
+        if !stall || attempt == 3 {
+            std::panic::resume_unwind(e);
+        }
+        eprintln!("{name}: attempt {attempt}: the host did not hold the rate; again");
+    }
+}
+
 /// Waits until `out/log.csv` holds `bytes`, as a sign that the loop runs.
 fn wait_for_log(out: &Path, bytes: u64) {
     let start = Instant::now();
@@ -661,10 +684,12 @@ fn shared_memory_of_a_killed_run_does_not_break_the_next() {
     kill9(&mut c);
     // The same service names again, twice: the dead nodes are cleaned up at start.
     for _ in 0..2 {
-        let c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
-        let p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
-        both_succeed(p, c, Duration::from_secs(20));
-        check_accounting(&json(&out.join("timing.json")), 1000);
+        retry_host_stalls("a run after a killed one", || {
+            let c = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+            let p = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+            both_succeed(p, c, Duration::from_secs(20));
+            check_accounting(&json(&out.join("timing.json")), 1000);
+        });
     }
 }
 
@@ -726,52 +751,54 @@ fn an_intruder_cannot_publish_into_a_live_loop() {
     // state with END, and the run still reported "ok". Each message service now takes one
     // publisher: the intruder's ports are refused while plant and controller run.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let (sc_s, svc, out, out_s) = setup(dir.path(), 3.0, "");
-    let ctl = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
-    let plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
-    let services = armloop_ipc::Session::join("intruder", &svc).unwrap();
-    let start = Instant::now();
-    while !(services.controller_connected() && services.plant_connected()) {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "the loop never connected"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let mut refused = 0;
-    for _ in 0..50 {
-        let fake_controller = services.controller_ports(true);
-        let fake_plant = services.plant_ports();
-        refused += u32::from(fake_controller.is_err()) + u32::from(fake_plant.is_err());
-        if let Ok(mut p) = fake_controller {
-            // Had it connected, this is what it would have sent.
-            let cmd = armloop_shared::msg::TorqueCommand::new(
-                0,
-                0,
-                0,
-                &armloop_shared::SVector::<f64, 2>::repeat(f64::NAN),
-                0,
-                0,
-                0,
+    retry_host_stalls("an intruder", || {
+        let dir = tempfile::tempdir().unwrap();
+        let (sc_s, svc, out, out_s) = setup(dir.path(), 3.0, "");
+        let ctl = spawn(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+        let plant = spawn(&["plant", &sc_s, "--service", &svc, "--out", &out_s]);
+        let services = armloop_ipc::Session::join("intruder", &svc).unwrap();
+        let start = Instant::now();
+        while !(services.controller_connected() && services.plant_connected()) {
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "the loop never connected"
             );
-            let _ = armloop_rt::link::ControllerLink::publish(&mut p, &cmd);
+            std::thread::sleep(Duration::from_millis(5));
         }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    assert_eq!(refused, 100, "an intruder's publisher was accepted");
-    drop(services);
-    let (p, _) = both_succeed(plant, ctl, Duration::from_secs(30));
-    let t = json(&out.join("timing.json"));
-    check_accounting(&t, 3000);
-    assert_eq!(t["counts"]["foreign"], 0, "{t}");
-    // Not asserted here: the loop's heap calls. The intruder's refused ports come and go in
-    // the services' lists, and when the VM stalls the intruder with one of them listed,
-    // iceoryx2 0.10's publisher builds a connection to it in its next send (a heap
-    // allocation in the loop; README, "A plant that trusts nothing"). Every other test asserts 0.
-    let s = json(&out.join("summary.json"));
-    assert_eq!(s["safety"]["rejected"], 0, "{s}");
-    let _ = p;
+        let mut refused = 0;
+        for _ in 0..50 {
+            let fake_controller = services.controller_ports(true);
+            let fake_plant = services.plant_ports();
+            refused += u32::from(fake_controller.is_err()) + u32::from(fake_plant.is_err());
+            if let Ok(mut p) = fake_controller {
+                // Had it connected, this is what it would have sent.
+                let cmd = armloop_shared::msg::TorqueCommand::new(
+                    0,
+                    0,
+                    0,
+                    &armloop_shared::SVector::<f64, 2>::repeat(f64::NAN),
+                    0,
+                    0,
+                    0,
+                );
+                let _ = armloop_rt::link::ControllerLink::publish(&mut p, &cmd);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert_eq!(refused, 100, "an intruder's publisher was accepted");
+        drop(services);
+        let (p, _) = both_succeed(plant, ctl, Duration::from_secs(30));
+        let t = json(&out.join("timing.json"));
+        check_accounting(&t, 3000);
+        assert_eq!(t["counts"]["foreign"], 0, "{t}");
+        // Not asserted here: the loop's heap calls. The intruder's refused ports come and go in
+        // the services' lists, and when the VM stalls the intruder with one of them listed,
+        // iceoryx2 0.10's publisher builds a connection to it in its next send (a heap
+        // allocation in the loop; README, "A plant that trusts nothing"). Every other test asserts 0.
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["safety"]["rejected"], 0, "{s}");
+        let _ = p;
+    });
 }
 
 #[test]
