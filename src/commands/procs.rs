@@ -48,6 +48,10 @@ pub(crate) struct ControllerArgs {
     /// state; time it did not run itself (SIGSTOP, a stall) is not counted (0 < s <= 3600).
     #[arg(long, default_value_t = 1.0, value_parser = seconds, allow_negative_numbers = true)]
     plant_timeout: f64,
+    /// Exit (code 1) when the plant's first state (over a socket, its connection) has not come
+    /// within this many seconds of the start (0 < s <= 3600).
+    #[arg(long, default_value_t = 10.0, value_parser = seconds, allow_negative_numbers = true)]
+    start_timeout: f64,
     #[command(flatten)]
     rt: RtArgs,
     #[command(flatten)]
@@ -104,6 +108,7 @@ pub(crate) fn controller(a: ControllerArgs) -> Result<(), CliError> {
         wait,
         guard_us,
         plant_timeout,
+        start_timeout,
         rt,
         link,
     } = a;
@@ -114,6 +119,7 @@ pub(crate) fn controller(a: ControllerArgs) -> Result<(), CliError> {
         wait,
         guard_us,
         plant_timeout,
+        start_timeout,
         rt: rt.options(),
         transport: link.transport,
         bind: link.bind,

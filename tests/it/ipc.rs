@@ -820,6 +820,8 @@ fn a_controller_without_the_runs_token_is_never_obeyed() {
             &out_s,
             "--plant-timeout",
             "0.5",
+            "--start-timeout",
+            "3",
         ])
         .env("ARMLOOP_RUN_TOKEN", "bbbb")
         .stdin(Stdio::null())
@@ -868,7 +870,13 @@ fn sigint_mid_run_stops_both_at_a_tick_and_writes_every_report() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 20.0, "");
     let out = dir.path().join("out");
-    let mut run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let mut run = spawn(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--no-floor",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     // Wait until the loop is logging, then interrupt the launcher only.
     wait_for_log(&out, 100_000);
     signal(run.id(), "INT");
@@ -904,7 +912,13 @@ fn a_killed_controller_still_gets_a_run_json_that_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 3.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let run = spawn(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--no-floor",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     wait_for_log(&out, 50_000);
     let pid = pid_of("controller", &sc);
     signal(pid, "KILL");
@@ -930,7 +944,13 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 20.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let run = spawn(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--no-floor",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     // 2 500 rows of about 400 bytes: past two flushes.
     wait_for_log(&out, 1_000_000);
     let pid = pid_of("plant", &sc);
@@ -969,7 +989,13 @@ fn a_controller_stopped_for_two_seconds_resumes_and_the_plant_re_arms() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 6.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let run = spawn(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--no-floor",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     wait_for_log(&out, 200_000);
     let pid = pid_of("controller", &sc);
     signal(pid, "STOP");
@@ -997,7 +1023,16 @@ fn a_controller_without_a_plant_exits_1_with_one_line() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let (sc_s, svc, _out, out_s) = setup(dir.path(), 1.0, "");
-    let o = output(&["controller", &sc_s, "--service", &svc, "--out", &out_s]);
+    let o = output(&[
+        "controller",
+        &sc_s,
+        "--service",
+        &svc,
+        "--out",
+        &out_s,
+        "--start-timeout",
+        "0.5",
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     let lines: Vec<&str> = err.lines().filter(|l| !l.contains("warning:")).collect();

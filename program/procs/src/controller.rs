@@ -28,6 +28,9 @@ pub struct ControllerOptions {
     pub guard_us: u64,
     /// Give up when no state arrives for this long, s.
     pub plant_timeout: f64,
+    /// Give up when the plant's first state (or, over a socket, its connection) has not come
+    /// within this long of the start, s.
+    pub start_timeout: f64,
     /// Real-time settings of the loop thread.
     pub rt: RtOptions,
     /// The run's token (from `ARMLOOP_RUN_TOKEN`).
@@ -157,7 +160,7 @@ pub fn loop_config<A: ArmModel<N, D>, const N: usize, const D: usize>(
         wait: opts.wait,
         guard: GuardConfig::new(min, g.max_ns(), 5_000, 0.99).unwrap_or(g),
         plant_timeout_ns: (opts.plant_timeout * 1e9) as u64,
-        first_state_timeout_ns: 10_000_000_000,
+        first_state_timeout_ns: (opts.start_timeout * 1e9) as u64,
     }
 }
 
@@ -314,7 +317,8 @@ fn run_with<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         }
         kind => {
             let socket = Socket::open(kind, &opts.bind, &opts.peer)?;
-            let mut link = SocketController::connect(socket, &opts.peer, opts.token, 10.0)?;
+            let mut link =
+                SocketController::connect(socket, &opts.peer, opts.token, opts.start_timeout)?;
             run_on::<T, A, _, N, D>(sc, arms, opts, &mut link, out)
         }
     }
