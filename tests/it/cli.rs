@@ -696,3 +696,67 @@ fn golden_leaves_only_the_one_file_it_names() {
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("const PAPER: [Tick; 200] = ["), "{stdout}");
 }
+
+/// Runs the armloop binary with `args` under a pseudo-terminal (util-linux `script`), and
+/// returns what the terminal showed. CI has `script` (`.ci/run` fails this test without it);
+/// elsewhere a missing `script` skips with a note.
+pub(crate) fn on_a_terminal(args: &[&str]) -> Option<String> {
+    if Command::new("script").arg("--version").output().is_err() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "`script` (util-linux) is missing: the progress-bar tests need a terminal"
+        );
+        eprintln!("skipped: no `script` (util-linux) to give the binary a terminal");
+        return None;
+    }
+    let mut line = String::from(env!("CARGO_BIN_EXE_armloop"));
+    for a in args {
+        line.push_str(" '");
+        line.push_str(&a.replace('\'', r"'\''"));
+        line.push('\'');
+    }
+    let out = Command::new("script")
+        .args(["-qfec", &line, "/dev/null"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{line}: {out:?}");
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn a_long_sim_shows_its_progress_on_a_terminal_and_nothing_when_piped() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml"),
+    )
+    .unwrap();
+    let long = write(
+        dir.path(),
+        "long.toml",
+        &text.replacen("duration = ", "duration = 30.0\n# was: ", 1),
+    );
+    let out_t = dir.path().join("t");
+    let shown = on_a_terminal(&["sim", &long, "--out", out_t.to_str().unwrap()]);
+    if let Some(shown) = shown {
+        assert!(shown.contains("of 30000 ticks"), "{shown}");
+    }
+    // Piped: only the report.
+    let out_p = dir.path().join("p");
+    let (code, stdout, err) = armloop(&["sim", &long, "--out", out_p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        !err.contains("ticks") && !stdout.contains("of 30000"),
+        "{err}{stdout}"
+    );
+    // A short one shows no bar on a terminal either.
+    let short = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    let out_s = dir.path().join("s");
+    if let Some(shown) = on_a_terminal(&[
+        "sim",
+        short.to_str().unwrap(),
+        "--out",
+        out_s.to_str().unwrap(),
+    ]) {
+        assert!(!shown.contains(" ticks, "), "{shown}");
+    }
+}

@@ -1039,3 +1039,35 @@ fn a_controller_without_a_plant_exits_1_with_one_line() {
     assert_eq!(lines.len(), 1, "{err}");
     assert!(lines[0].starts_with("controller: error: no plant"), "{err}");
 }
+
+#[test]
+#[ignore = "spawns the loop processes; run by .ci/run with --ignored"]
+fn bench_ipc_and_bench_rate_show_their_progress_on_a_terminal() {
+    // Issue 19: both printed nothing for minutes. On a terminal a bar counts their runs; piped,
+    // they print only the table (the bar is hidden).
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let sc = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/default.toml");
+    for (what, runs) in [("ipc", "/9 runs"), ("rate", "/10 runs")] {
+        let out = dir.path().join(what);
+        let args = [
+            "bench",
+            what,
+            sc.to_str().unwrap(),
+            "--seconds",
+            "0.1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if let Some(shown) = crate::cli::on_a_terminal(&args) {
+            assert!(shown.contains(&format!("bench {what}")), "{shown}");
+            assert!(shown.contains(runs), "{shown}");
+        }
+        let out2 = dir.path().join(format!("{what}-piped"));
+        let mut piped = args;
+        piped[6] = out2.to_str().unwrap();
+        let o = output(&piped);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains(runs), "{err}");
+    }
+}
