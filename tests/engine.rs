@@ -4,7 +4,7 @@
 //! - An hour of 1 kHz ticks, time-compressed, through the log ring and the real log writer:
 //!   memory stays bounded, the loop thread never calls the heap, nothing logged is lost.
 use armloop_log::{LogSink, Row};
-use armloop_procs::plant::{loop_config, write_log, SimArm};
+use armloop_procs::plant::{loop_config, write_log};
 use armloop_rt::alloc_count::{this_thread, Counting};
 use armloop_rt::plant_loop::{PlantEnd, TickLog};
 use armloop_rt::ring::LogRing;
@@ -58,10 +58,7 @@ impl Visit for InProcess {
         let engine = loop_config(sc, &arms, TOKEN).unwrap();
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
-        let mut arm = SimArm {
-            plant: armloop_sim::plant(sc, &arms),
-            arm: arms.plant,
-        };
+        let mut arm = armloop_sim::plant(sc, &arms);
         let mut s = engine.state();
         let mut ring = LogRing::<TickLog<N, D>, 4096>::new();
         let (mut tx, mut rx) = ring.split();
@@ -108,10 +105,7 @@ impl Visit for Hour<'_> {
         let engine = loop_config(sc, &arms, TOKEN).unwrap();
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
-        let mut arm = SimArm {
-            plant: armloop_sim::plant(sc, &arms),
-            arm: arms.plant,
-        };
+        let mut arm = armloop_sim::plant(sc, &arms);
         let mut s = engine.state();
         let (n, d) = sc.dims();
         let mut sink = LogSink::create(self.0, &sc.name, n, d, sc.log_every).unwrap();
@@ -229,10 +223,7 @@ impl Visit for Stalled<'_> {
         let engine = loop_config(sc, &arms, TOKEN).unwrap();
         let mut clock = VirtualClock::new(0);
         let mut link = link(sc, &arms, &clock);
-        let mut arm = SimArm {
-            plant: armloop_sim::plant(sc, &arms),
-            arm: arms.plant,
-        };
+        let mut arm = armloop_sim::plant(sc, &arms);
         let mut s = engine.state();
         let (n, d) = sc.dims();
         let mut sink = LogSink::create(self.0, &sc.name, n, d, 1).unwrap();

@@ -29,6 +29,11 @@ pub const URDF: Kind = Kind {
     what: "URDF",
     cap: 16 * MIB,
 };
+/// A MuJoCo model (MJCF): 16 MiB, as a URDF.
+pub const MJCF: Kind = Kind {
+    what: "MuJoCo model",
+    cap: 16 * MIB,
+};
 /// A scenario file (TOML): 1 MiB.
 pub const SCENARIO: Kind = Kind {
     what: "scenario",

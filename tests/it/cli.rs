@@ -760,3 +760,24 @@ fn a_long_sim_shows_its_progress_on_a_terminal_and_nothing_when_piped() {
         assert!(!shown.contains(" ticks, "), "{shown}");
     }
 }
+
+#[test]
+fn a_mujoco_plant_without_the_feature_or_its_fields_on_the_builtin_plant_are_refused_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cases = vec![(
+        format!("{GOOD}[plant]\nkind = \"builtin\"\ntimestep = 0.001\n"),
+        "plant.timestep",
+    )];
+    // This build has no MuJoCo: the scenario is valid, the run cannot be.
+    if !cfg!(feature = "mujoco") {
+        cases.push((format!("{GOOD}[plant]\nkind = \"mujoco\"\n"), "plant.kind"));
+    }
+    for (i, (text, field)) in cases.into_iter().enumerate() {
+        let sc = write(dir.path(), &format!("p{i}.toml"), &text);
+        let (code, out, err) =
+            armloop(&["sim", &sc, "--out", dir.path().join("o").to_str().unwrap()]);
+        assert_eq!(code, 2, "{field}: {out}{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(field), "{err}");
+    }
+}

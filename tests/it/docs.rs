@@ -129,6 +129,17 @@ fn the_scenario_reference_lists_every_field_of_the_schema() {
         (vec!["estimator"], vec![]),
         (vec!["estimator", "tool"], vec![]),
         (vec!["estimator", "broyden"], vec![]),
+        (vec!["plant"], vec![]),
+        (
+            vec!["plant", "contact"],
+            vec![
+                ("pos", toml::Value::Array(vec![f(0.5), f(0.0), f(0.0)])),
+                (
+                    "half_size",
+                    toml::Value::Array(vec![f(0.1), f(0.1), f(0.1)]),
+                ),
+            ],
+        ),
     ];
     let mut missing = Vec::new();
     let mut seen = 0;

@@ -1,6 +1,8 @@
-//! The closed-loop runner: plant and controller stepped in one process.
-use crate::{Divergence, Plant};
-use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
+//! The closed-loop runner: a plant (any [`Arm`]: the built-in simulator, MuJoCo) and its
+//! controller stepped in one process.
+use crate::Divergence;
+use armloop_rt::plant_loop::Arm;
+use armloop_shared::{Measurement, Real, ReplayInput, SVector};
 
 /// What the controller side returns for one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,32 +47,33 @@ pub struct RunResult<T: Real, const N: usize, const D: usize> {
     pub status: Status,
 }
 
-/// Runs `ticks` samples: measure, ask `controller`, apply and integrate, handing each record
-/// to `record` as it is made (so that a run of any length needs constant memory); `record`
-/// returns false to stop the run there (an interrupt). Stops with [`Status::Diverged`] instead
-/// of producing non-finite records.
-pub fn run_each<T, A, F, R, const N: usize, const D: usize>(
-    plant: &mut Plant<T, A, N, D>,
+/// Runs `ticks` samples of `plant` (counted from 0 at the call): measure, ask `controller`
+/// (given the measurement and the plant's gravity torque at it, as the loop engine gives the
+/// safety layer), apply and integrate, handing each record to `record` as it is made (so that a run of any
+/// length needs constant memory); `record` returns false to stop the run there (an interrupt).
+/// Stops with [`Status::Diverged`] instead of producing non-finite records.
+pub fn run_each<P, F, R, const N: usize, const D: usize>(
+    plant: &mut P,
     ticks: u64,
     mut controller: F,
     mut record: R,
 ) -> Status
 where
-    T: Real,
-    A: SerialArm<T, N, D>,
-    F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
-    R: FnMut(&TickRecord<T, N, D>) -> bool,
+    P: Arm<N, D>,
+    P::Error: Into<Divergence>,
+    F: FnMut(&Measurement<f64, N, D>, &SVector<f64, N>) -> TickOutput<f64, N, D>,
+    R: FnMut(&TickRecord<f64, N, D>) -> bool,
 {
-    for _ in 0..ticks {
-        let k = plant.tick();
+    for k in 0..ticks {
         let meas = match plant.measure() {
             Ok(m) => m,
-            Err(d) => return Status::Diverged(d),
+            Err(d) => return Status::Diverged(d.into()),
         };
-        let out = controller(&meas);
+        let g = plant.gravity(&meas.q);
+        let out = controller(&meas, &g);
         let go_on = record(&TickRecord { k, meas, out });
         if let Err(d) = plant.advance(&out.tau) {
-            return Status::Diverged(d);
+            return Status::Diverged(d.into());
         }
         if !go_on {
             break;
@@ -80,15 +83,15 @@ where
 }
 
 /// [`run_each`], keeping every record.
-pub fn run<T, A, F, const N: usize, const D: usize>(
-    plant: &mut Plant<T, A, N, D>,
+pub fn run<P, F, const N: usize, const D: usize>(
+    plant: &mut P,
     ticks: u64,
     controller: F,
-) -> RunResult<T, N, D>
+) -> RunResult<f64, N, D>
 where
-    T: Real,
-    A: SerialArm<T, N, D>,
-    F: FnMut(&Measurement<T, N, D>) -> TickOutput<T, N, D>,
+    P: Arm<N, D>,
+    P::Error: Into<Divergence>,
+    F: FnMut(&Measurement<f64, N, D>, &SVector<f64, N>) -> TickOutput<f64, N, D>,
 {
     let mut records = Vec::with_capacity(ticks.min(1 << 20) as usize);
     let status = run_each(plant, ticks, controller, |r| {

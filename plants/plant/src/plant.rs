@@ -1,5 +1,6 @@
 //! The simulated arm: state, held torque, integrator and sensor.
 use crate::{rk4_step, Divergence, JointState, Noise, Sensor};
+use armloop_rt::plant_loop::Arm;
 use armloop_shared::{Measurement, Real, SVector, SerialArm};
 use core::marker::PhantomData;
 
@@ -123,5 +124,23 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A,
             reason,
             value,
         }
+    }
+}
+
+/// The simulator as the loop engine (and `sim`) drives any arm: the gravity of the safe stop
+/// is its own model's.
+impl<A: SerialArm<f64, N, D>, const N: usize, const D: usize> Arm<N, D> for Plant<f64, A, N, D> {
+    type Error = Divergence;
+    #[inline]
+    fn measure(&mut self) -> Result<Measurement<f64, N, D>, Divergence> {
+        Plant::measure(self)
+    }
+    #[inline]
+    fn gravity(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
+        self.arm.gravity(q)
+    }
+    #[inline]
+    fn advance(&mut self, tau: &SVector<f64, N>) -> Result<(), Divergence> {
+        Plant::advance(self, tau)
     }
 }

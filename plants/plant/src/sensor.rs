@@ -74,29 +74,39 @@ impl Sensor {
             xd: k.jacobian * qd,
             xdd: k.jacobian * qdd + k.jdot_qdot,
         };
-        if !self.noise.is_zero() {
-            let n = self.noise;
-            let rng = &mut self.rng;
-            fn add<T: Real, R: rand::Rng, const L: usize>(
-                rng: &mut R,
-                v: &mut SVector<T, L>,
-                sigma: f64,
-            ) {
-                if sigma > 0.0 {
-                    if let Ok(d) = Normal::new(0.0, sigma) {
-                        for x in v.iter_mut() {
-                            *x += T::lit(d.sample(rng));
-                        }
+        self.corrupt(&mut m);
+        m
+    }
+
+    /// Adds this sensor's noise to an exact measurement `m` (any plant's: the built-in one
+    /// through [`Sensor::read`], MuJoCo's with its own kinematics).
+    pub fn corrupt<T: Real, const N: usize, const D: usize>(
+        &mut self,
+        m: &mut Measurement<T, N, D>,
+    ) {
+        if self.noise.is_zero() {
+            return;
+        }
+        let n = self.noise;
+        let rng = &mut self.rng;
+        fn add<T: Real, R: rand::Rng, const L: usize>(
+            rng: &mut R,
+            v: &mut SVector<T, L>,
+            sigma: f64,
+        ) {
+            if sigma > 0.0 {
+                if let Ok(d) = Normal::new(0.0, sigma) {
+                    for x in v.iter_mut() {
+                        *x += T::lit(d.sample(rng));
                     }
                 }
             }
-            add(rng, &mut m.q, n.q);
-            add(rng, &mut m.qd, n.qd);
-            add(rng, &mut m.qdd, n.qdd);
-            add(rng, &mut m.x, n.x);
-            add(rng, &mut m.xd, n.xd);
-            add(rng, &mut m.xdd, n.xdd);
         }
-        m
+        add(rng, &mut m.q, n.q);
+        add(rng, &mut m.qd, n.qd);
+        add(rng, &mut m.qdd, n.qdd);
+        add(rng, &mut m.x, n.x);
+        add(rng, &mut m.xd, n.xd);
+        add(rng, &mut m.xdd, n.xdd);
     }
 }

@@ -12,7 +12,7 @@
 //! the loop; the writer streams `log.csv` and `ticks.csv` to disk as the run goes.
 use crate::ProcError;
 use armloop_log::{LogSink, Row, SafetyReport};
-use armloop_plant::{Divergence, Plant, Status, TickOutput, TickRecord};
+use armloop_plant::{Status, TickOutput, TickRecord};
 use armloop_rt::alloc_count;
 use armloop_rt::link::{Monotonic, PlantLink};
 use armloop_rt::os::{self as rt, now_ns, RtOptions};
@@ -22,7 +22,7 @@ use armloop_rt::timing::{Counts, Percentiles};
 use armloop_rt::wait::GuardConfig;
 use armloop_scenario::build::{self, ArmModel, Arms, Visit};
 use armloop_scenario::Scenario;
-use armloop_shared::{Measurement, SVector};
+use armloop_shared::Measurement;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -103,30 +103,6 @@ pub struct PlantReport {
     pub lateness_buckets: Vec<(f64, u64)>,
     /// Round-trip histogram buckets (µs upper bound, count).
     pub round_trip_buckets: Vec<(f64, u64)>,
-}
-
-/// The scenario's simulated arm, as the loop engine sees it.
-pub struct SimArm<A, const N: usize, const D: usize> {
-    /// The simulator.
-    pub plant: Plant<f64, A, N, D>,
-    /// Its arm model (gravity for the safe stop).
-    pub arm: A,
-}
-
-impl<A: ArmModel<N, D>, const N: usize, const D: usize> Arm<N, D> for SimArm<A, N, D> {
-    type Error = Divergence;
-    #[inline]
-    fn measure(&mut self) -> Result<Measurement<f64, N, D>, Divergence> {
-        self.plant.measure()
-    }
-    #[inline]
-    fn gravity(&self, q: &SVector<f64, N>) -> SVector<f64, N> {
-        self.arm.gravity(q)
-    }
-    #[inline]
-    fn advance(&mut self, tau: &SVector<f64, N>) -> Result<(), Divergence> {
-        self.plant.advance(tau)
-    }
 }
 
 /// The log writer: drains `rx` into `sink` (log.csv, summary, plot) and `ticks_csv` (every
@@ -285,10 +261,7 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
     let mut ticks_csv =
         csv::Writer::from_writer(armloop_io::out::create_new(&out.join("ticks.csv"))?);
     let every = sc.log_every.max(1);
-    let mut arm = SimArm {
-        plant: armloop_sim::plant(sc, arms),
-        arm: arms.plant,
-    };
+    let mut arm = armloop_sim::scenario_plant(sc, arms)?;
     let mut state = engine.state();
     let mut ring = LogRing::<TickLog<N, D>, RING>::new();
     let (mut tx, mut rx) = ring.split();

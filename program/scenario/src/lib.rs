@@ -2,9 +2,11 @@
 
 pub mod build;
 mod load;
+pub mod plant;
 pub mod point;
 mod schema;
 
 pub use load::RecordError;
+pub use plant::{PlantKind, PlantSpec};
 pub use point::{Base, PointError};
 pub use schema::*;

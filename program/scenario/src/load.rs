@@ -25,6 +25,10 @@ impl Scenario {
             let full = self.dir.join(p);
             sc.arm.path = Some(std::fs::canonicalize(&full).unwrap_or(full));
         }
+        if let Some(p) = &sc.plant.model {
+            let full = self.dir.join(p);
+            sc.plant.model = Some(std::fs::canonicalize(&full).unwrap_or(full));
+        }
         let text = toml::to_string(&sc).map_err(RecordError::Toml)?;
         Ok(format!(
             "# The scenario this run ran, written by armloop (`armloop replay` reads it).\n{text}"
@@ -69,6 +73,7 @@ impl Scenario {
         })?;
         sc.dir = dir.to_path_buf();
         sc.load_urdf()?;
+        sc.load_plant()?;
         sc.validate()?;
         Ok(sc)
     }
@@ -79,6 +84,7 @@ impl Scenario {
     /// field.
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.validate_fields()?;
+        self.mujoco()?;
         crate::build::check(self)
     }
 }

@@ -89,9 +89,15 @@ pub struct Scenario {
     /// Online estimation of the Jacobian error (absent: none).
     #[serde(default)]
     pub estimator: Option<EstimatorSpec>,
+    /// The plant: armloop's own simulator (default) or MuJoCo.
+    #[serde(default)]
+    pub plant: crate::plant::PlantSpec,
     /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
     #[serde(skip)]
     pub urdf: Option<armloop_urdf::UrdfArm>,
+    /// The MuJoCo plant's model, read when the scenario is loaded (`plant.kind = "mujoco"`).
+    #[serde(skip)]
+    pub plant_model: Option<armloop_mujoco_model::ModelSource>,
     /// The directory relative paths in the file are resolved against.
     #[serde(skip)]
     pub dir: PathBuf,

@@ -103,7 +103,8 @@ pub struct Guard<A, const N: usize> {
 }
 
 impl<A, const N: usize> Guard<A, N> {
-    /// The torque to apply for `command` (None: none arrived in time), and the layer's flags.
+    /// The torque to apply for `command` (None: none arrived in time), and the layer's flags,
+    /// with the gravity torque of its own arm model.
     #[inline]
     pub fn apply<const D: usize>(
         &mut self,
@@ -114,9 +115,21 @@ impl<A, const N: usize> Guard<A, N> {
         A: SerialArm<f64, N, D>,
     {
         let g = self.arm.gravity(&m.q);
+        self.apply_with(m, &g, command)
+    }
+
+    /// [`Guard::apply`] with the gravity torque `g` at `m.q` given (the plant's own, as the
+    /// loop engine hands it over: MuJoCo's on the MuJoCo plant).
+    #[inline]
+    pub fn apply_with<const D: usize>(
+        &mut self,
+        m: &Measurement<f64, N, D>,
+        g: &SVector<f64, N>,
+        command: Option<&SVector<f64, N>>,
+    ) -> (SVector<f64, N>, Flags) {
         let out = self
             .safety
-            .process(&mut self.state, &m.q, &m.qd, &g, command);
+            .process(&mut self.state, &m.q, &m.qd, g, command);
         (out.tau, out.flags)
     }
 
@@ -153,7 +166,8 @@ pub fn guard<A: ArmModel<N, D>, const N: usize, const D: usize>(
     Ok(Guard::new(arms.plant, build::safety(sc, arms)?))
 }
 
-/// A new plant for `sc`, at rest at its start point.
+/// The built-in plant for `sc`, at rest at its start point (whatever its `plant.kind`:
+/// [`crate::scenario_plant`] is the scenario's own).
 pub fn plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
@@ -166,7 +180,7 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     arms: &Arms<A, N, D>,
     each: &mut dyn FnMut(&Row) -> bool,
 ) -> Result<(Status, SafetyReport), ScenarioError> {
-    let mut p = plant(sc, arms);
+    let mut p = crate::scenario_plant(sc, arms)?;
     let mut c = tracking::<T, A, N, D>(sc, arms)?;
     let mut guard = guard(sc, arms)?;
     let faults = &sc.faults;
@@ -177,12 +191,12 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let status = run_each(
         &mut p,
         sc.ticks(),
-        |m| {
+        |m, g| {
             // An outage: no state reaches the controller, no command the plant.
             if FaultSpec::active(&faults.outage, m.t) {
                 estimate.set(None);
                 let stop = guard.safe_stop();
-                let (tau, flags) = guard.apply(m, None);
+                let (tau, flags) = guard.apply_with(m, g, None);
                 return TickOutput {
                     tau,
                     flags: flags.bits(),
@@ -202,7 +216,7 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             } else if FaultSpec::active(&faults.huge_commands, m.t) {
                 out.tau = huge;
             }
-            let (tau, flags) = guard.apply(m, Some(&out.tau));
+            let (tau, flags) = guard.apply_with(m, g, Some(&out.tau));
             out.tau = tau;
             out.flags |= flags.bits();
             out

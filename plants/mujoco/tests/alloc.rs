@@ -1,0 +1,92 @@
+//! The MuJoCo plant's loop does not allocate after start-up: 10⁴ ticks of measure, gravity and
+//! advance on the Panda under a counting global allocator. (MuJoCo's C side works in the arena
+//! it allocated with the data; the count is of the Rust heap, and glibc's bytes in use are
+//! checked not to grow.)
+#![cfg(feature = "mujoco")]
+use armloop_mujoco::{Integrator, ModelSource, MujocoArm, MujocoConfig};
+use armloop_plant::Noise;
+use armloop_rt::alloc_count::{this_thread as allocations, Counting};
+use armloop_rt::plant_loop::Arm;
+use armloop_shared::SVector;
+use std::path::Path;
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_mujoco_ticks_allocate_nothing() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/panda/panda.urdf");
+    let sel = armloop_urdf::Selection {
+        base: "panda_link0".into(),
+        tip: "panda_hand".into(),
+        tool: None,
+        locks: Vec::new(),
+    };
+    let u = armloop_urdf::load(&path, &sel).unwrap();
+    let cfg = MujocoConfig {
+        source: ModelSource::Urdf(std::fs::read_to_string(&path).unwrap()),
+        joints: u.joints.iter().map(|j| j.name.clone()).collect(),
+        base: u.base.clone(),
+        body: u.joints.last().unwrap().links[0].clone(),
+        site: u.tip.placement(),
+        timestep: 1e-3,
+        substeps: 1,
+        integrator: Integrator::ImplicitFast,
+        frictionloss: None,
+        armature: None,
+        damping: None,
+        gravity: armloop_urdf::URDF_GRAVITY,
+        limits: true,
+        contact: None,
+        qd_limit: 1e3,
+    };
+    let q0 = SVector::from([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
+    let noise = Noise {
+        seed: 3,
+        q: 1e-4,
+        xdd: 1e-3,
+        ..Noise::default()
+    };
+    let mut arm = MujocoArm::<7, 6>::new(&cfg, 1e-3, &q0, noise).unwrap();
+    // Warm up once.
+    let m = arm.measure().unwrap();
+    let g = arm.gravity(&m.q);
+    arm.advance(&g).unwrap();
+    let bytes = bytes_in_use;
+    let (before, in_use) = (allocations(), bytes());
+    for _ in 0..10_000 {
+        let m = arm.measure().unwrap();
+        let g = arm.gravity(&m.q);
+        arm.advance(&g).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "Rust heap calls in the loop");
+    assert_eq!(bytes(), in_use, "glibc's bytes in use changed");
+}
+
+/// glibc's bytes in use (`mallinfo2().uordblks`).
+fn bytes_in_use() -> usize {
+    #[repr(C)]
+    struct Mallinfo2 {
+        arena: usize,
+        ordblks: usize,
+        smblks: usize,
+        hblks: usize,
+        hblkhd: usize,
+        usmblks: usize,
+        fsmblks: usize,
+        uordblks: usize,
+        fordblks: usize,
+        keepcost: usize,
+    }
+    extern "C" {
+        fn mallinfo2() -> Mallinfo2;
+    }
+    #[allow(unsafe_code)]
+    // SAFETY: mallinfo2 takes no argument and returns a plain struct (glibc ≥ 2.33).
+    let m = unsafe { mallinfo2() };
+    let _ = (
+        m.arena, m.ordblks, m.smblks, m.hblks, m.hblkhd, m.usmblks, m.fsmblks, m.fordblks,
+        m.keepcost,
+    );
+    m.uordblks
+}

@@ -1,0 +1,112 @@
+//! The MuJoCo plant end to end (the `mujoco` feature; `.ci/run` runs it): the shipped
+//! scenarios, bit identity of sim and replay on it, and one line and exit code 2 for each bad
+//! value and for a model MuJoCo refuses.
+#![cfg(feature = "mujoco")]
+mod common;
+use common::armloop;
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `scenarios/panda-circle-mujoco.toml` with absolute paths, `duration` s long, with each
+/// (from, to) replacement made, written into `dir`.
+fn variant(dir: &Path, name: &str, duration: f64, edits: &[(&str, &str)]) -> String {
+    let p = common::shipped(dir, name, duration, "");
+    let mut text = std::fs::read_to_string(&p).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{from} not in {name}");
+        text = text.replacen(from, to, 1);
+    }
+    text = text.replace(
+        "model = \"../robots/",
+        &format!("model = \"{}/robots/", root().display()),
+    );
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+#[test]
+fn the_shipped_mujoco_scenarios_track_and_run_again_to_the_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["panda-circle-mujoco.toml", "panda-menagerie.toml"] {
+        let sc = variant(dir.path(), name, 2.0, &[]);
+        let a = dir.path().join(format!("{name}-a"));
+        let b = dir.path().join(format!("{name}-b"));
+        for out in [&a, &b] {
+            let (code, _, err) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+            assert_eq!(code, 0, "{name}: {err}");
+        }
+        let log = |d: &Path| std::fs::read_to_string(d.join("log.csv")).unwrap();
+        assert_eq!(log(&a), log(&b), "{name}: two sims differ");
+        // The replay of a MuJoCo run steps the controller on what it was given, to the bit.
+        let r_out = dir.path().join(format!("{name}-replay"));
+        let (code, out, err) = armloop(&[
+            "replay",
+            a.to_str().unwrap(),
+            "--out",
+            r_out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{name}: {out}{err}");
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(r_out.join("replay.json")).unwrap())
+                .unwrap();
+        assert_eq!(r["identical"], true, "{name}: {r}");
+    }
+}
+
+#[test]
+fn bad_mujoco_values_and_a_refused_model_get_one_line_naming_the_field_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_model = dir.path().join("bad.xml");
+    std::fs::write(
+        &bad_model,
+        "<mujoco><worldbody><body name=\"panda_link0\"><body name=\"panda_link7\">\
+         <joint name=\"j\" type=\"nonsense\"/></body></body></worldbody></mujoco>",
+    )
+    .unwrap();
+    let model_line = format!("kind = \"mujoco\"\nmodel = \"{}\"", bad_model.display());
+    let cases: Vec<(&str, String, &str)> =
+        vec![
+        ("timestep", "kind = \"mujoco\"\ntimestep = -1.0".into(), "plant.timestep"),
+        ("substeps", "kind = \"mujoco\"\nsubsteps = 0".into(), "plant.substeps"),
+        (
+            "timestep and substeps",
+            "kind = \"mujoco\"\ntimestep = 0.001\nsubsteps = 2".into(),
+            "plant.timestep",
+        ),
+        ("joints", "kind = \"mujoco\"\njoints = [\"a\"]".into(), "plant.joints"),
+        (
+            "a joint not in the model",
+            "kind = \"mujoco\"\njoints = [\"panda_joint1\", \"panda_joint2\", \"panda_joint3\", \
+             \"panda_joint4\", \"panda_joint5\", \"panda_joint6\", \"nope\"]"
+                .into(),
+            "plant.joints",
+        ),
+        ("armature", "kind = \"mujoco\"\narmature = -0.1".into(), "plant.armature"),
+        ("body", "kind = \"mujoco\"\nbody = \"nope\"".into(), "plant.body"),
+        ("integrator", "kind = \"mujoco\"\nintegrator = \"verlet\"".into(), "plant.integrator"),
+        ("model refused by MuJoCo", model_line, "plant.model"),
+        (
+            "a missing model",
+            "kind = \"mujoco\"\nmodel = \"/nonexistent/model.xml\"".into(),
+            "plant.model",
+        ),
+    ];
+    for (what, plant, field) in cases {
+        let sc = variant(
+            dir.path(),
+            "panda-circle-mujoco.toml",
+            1.0,
+            &[("kind = \"mujoco\"", &plant)],
+        );
+        let (code, out, err) =
+            armloop(&["sim", &sc, "--out", dir.path().join("o").to_str().unwrap()]);
+        assert_eq!(code, 2, "{what}: {out}{err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{what}: {err}");
+        assert!(lines[0].contains(field), "{what}: {err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+}
