@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The laws on MuJoCo beside the built-in plant (README, "MuJoCo"): for each case, a sweep of
+# controller.law over paper, naive and exact on the built-in plant, and on MuJoCo with the
+# MuJoCo Menagerie Panda's joint armature (0.1 kg·m²) and damping (1 N·m·s/rad) off and on.
+# Prints a Markdown table. Needs the `mujoco` feature: `source scripts/mujoco.sh` first.
+#   bash scripts/mujoco-results.sh [ARMLOOP_BIN] [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=${1:-target/release/armloop}
+out=${2:-out/mujoco-results}
+root=$(pwd)
+mkdir -p "$out"
+cases="default panda-circle panda-tool ur5-tool ur5-position panda-menagerie"
+for c in $cases; do
+  src=scenarios/$c.toml
+  # Absolute paths, so that the copies may live anywhere.
+  sed -e "s|\"\.\./robots/|\"$root/robots/|g" "$src" > "$out/$c.toml"
+  if grep -q '^\[plant\]' "$out/$c.toml"; then
+    cp "$out/$c.toml" "$out/$c-mujoco.toml"
+  else
+    printf '\n[plant]\nkind = "mujoco"\n' | cat "$out/$c.toml" - > "$out/$c-mujoco.toml"
+  fi
+  rm -rf "$out/$c-builtin" "$out/$c-mj"
+  if ! grep -q 'kind = "mujoco"' "$out/$c.toml"; then
+    "$bin" sweep "$out/$c.toml" --grid controller.law=paper,naive,exact --out "$out/$c-builtin" >/dev/null
+  fi
+  "$bin" sweep "$out/$c-mujoco.toml" --grid controller.law=paper,naive,exact \
+    --grid plant.armature=0,0.1 --grid plant.damping=0,1 --out "$out/$c-mj" >/dev/null
+done
+python3 - "$out" $cases <<'PY'
+import csv, sys
+out, cases = sys.argv[1], sys.argv[2:]
+def rows(d):
+    try:
+        return list(csv.DictReader(open(f"{out}/{d}/results.csv")))
+    except FileNotFoundError:
+        return []
+def fmt(r):
+    if r is None:
+        return "—"
+    if r["status"] != "ok":
+        return r["status"]
+    return f'{float(r["rms_last_second"]):.2e}'
+print("| case | law | built-in RMS [m] | MuJoCo, off: RMS [m] | MuJoCo, armature + damping: RMS [m] | settling [s] | max abs tau [N·m] |")
+print("|---|---|---|---|---|---|---|")
+for c in cases:
+    b = {r["controller.law"]: r for r in rows(f"{c}-builtin")}
+    m = rows(f"{c}-mj")
+    for law in ["paper", "naive", "exact"]:
+        pick = lambda a, d: next((r for r in m if r["controller.law"] == law
+                                  and float(r["plant.armature"]) == a
+                                  and float(r["plant.damping"]) == d), None)
+        off, on = pick(0, 0), pick(0.1, 1)
+        st = on["settling_time"] if on and on["settling_time"] not in ("", "nan") else "—"
+        st = f"{float(st):.3f}" if st != "—" else st
+        tau = f'{float(on["max_abs_tau"]):.1f}' if on else "—"
+        print(f"| {c} | {law} | {fmt(b.get(law))} | {fmt(off)} | {fmt(on)} | {st} | {tau} |")
+PY
