@@ -110,3 +110,18 @@ fn bad_mujoco_values_and_a_refused_model_get_one_line_naming_the_field_and_exit_
         assert!(!err.contains("panicked"), "{what}: {err}");
     }
 }
+
+#[test]
+#[ignore = "spawns the loop processes; .ci/run runs it with --include-ignored"]
+fn run_drives_the_mujoco_plant_over_iceoryx2_without_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = variant(dir.path(), "panda-circle-mujoco.toml", 1.0, &[]);
+    let out = dir.path().join("run");
+    let (code, stdout, err) = armloop(&["run", &sc, "--no-floor", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(t["counts"]["ticks"], 1000, "{t}");
+    assert_eq!(t["loop_allocations"], 0, "{t}");
+    assert!(t["plant_step"]["p50"].as_f64().unwrap() > 0.0, "{t}");
+}
