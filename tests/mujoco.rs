@@ -125,3 +125,28 @@ fn run_drives_the_mujoco_plant_over_iceoryx2_without_allocating() {
     assert_eq!(t["loop_allocations"], 0, "{t}");
     assert!(t["plant_step"]["p50"].as_f64().unwrap() > 0.0, "{t}");
 }
+
+#[test]
+fn the_table_stops_the_hand_and_the_run_says_it_did_not_track() {
+    // scenarios/panda-table-mujoco.toml asks the fingertips 3 cm into a table; MuJoCo's contact
+    // holds the 1 cm sphere on its top at 40 cm. Not ok (exit 1), and no safe stop: the
+    // safety layer sees nothing unsafe in an arm pressing on a table.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = variant(dir.path(), "panda-table-mujoco.toml", 4.0, &[]);
+    let out = dir.path().join("t");
+    let (code, stdout, err) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 1, "{stdout}{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["ok"], false, "{s}");
+    assert_eq!(s["safety"]["safe_stops"], 0, "{s}");
+    let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    let last: Vec<&str> = log.lines().last().unwrap().split(',').collect();
+    let z: f64 = last[header.iter().position(|h| *h == "x3").unwrap()]
+        .parse()
+        .unwrap();
+    // The sphere's centre rests a radius above the top (MuJoCo's soft contact lets it sink a
+    // little), 4 cm above the reference's 37 cm.
+    assert!((z - 0.41).abs() < 2e-3, "z = {z}");
+}
