@@ -28,7 +28,29 @@ use armloop_shared::msg::{PlantState, TorqueCommand};
 use armloop_shared::{Measurement, ReplayInput, SVector};
 use serde::Serialize;
 
-/// What the loop needs from the arm: a real robot's driver or the simulator.
+/// What the loop needs from the arm: the one place a plant plugs in, whether armloop's own
+/// simulator (`armloop-plant`), MuJoCo (`armloop-mujoco`) or a real robot's driver
+/// (`examples/udp_driver/`).
+///
+/// The loop calls, once per period and in this order, [`measure`](Arm::measure), then
+/// [`gravity`](Arm::gravity) at the measured q, then [`advance`](Arm::advance) with the torque
+/// the safety layer let through. At 1 kHz the three together have well under a millisecond
+/// (the loop's deadline is a fraction of the period, `realtime.deadline`).
+///
+/// What a driver must provide:
+/// - **measure**: the state at this sample: q and q̇ (encoders, the drive's velocity); q̈,
+///   X, Ẋ, Ẍ as the arm gives them or as the driver makes them (differenced, or from the
+///   model: FK, J, J̇q̇); `t` on the loop's clock. Noise and delay are the measurement's.
+/// - **gravity**: G(q) for the safe stop (the arm's own model where it has one, as libfranka's;
+///   else the URDF's).
+/// - **advance**: send τ to the arm and return; the torque holds for the period.
+///
+/// What it must never do on this path: allocate (the loop is checked to make no heap call
+/// after start-up), block past its own short timeout, take a lock another thread may hold, or
+/// panic. A fault (a silent robot, a state out of sequence, a drive error, a diverged
+/// simulation) is returned as [`Arm::Error`], a `Copy` value made without allocating: the loop
+/// then ends the run with [`PlantEnd::Arm`], which the plant process reports and maps to exit
+/// code 1.
 pub trait Arm<const N: usize, const D: usize> {
     /// Why the arm cannot go on (a diverged simulation, a driver fault).
     type Error: Copy + core::fmt::Debug;
