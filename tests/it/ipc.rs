@@ -59,6 +59,18 @@ fn spawn(args: &[&str]) -> Child {
         .unwrap()
 }
 
+/// `armloop run sc --no-floor --out out`, spawned: the tests that are not about the floor
+/// skip its measurement (up to 10 s a run).
+fn spawn_run(sc: &Path, out: &Path) -> Child {
+    spawn(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--no-floor",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 fn wait_with_timeout(child: Child, limit: Duration) -> Output {
     let start = Instant::now();
     let mut child = child;
@@ -870,13 +882,7 @@ fn sigint_mid_run_stops_both_at_a_tick_and_writes_every_report() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 20.0, "");
     let out = dir.path().join("out");
-    let mut run = spawn(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--no-floor",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut run = spawn_run(&sc, &out);
     // Wait until the loop is logging, then interrupt the launcher only.
     wait_for_log(&out, 100_000);
     signal(run.id(), "INT");
@@ -912,13 +918,7 @@ fn a_killed_controller_still_gets_a_run_json_that_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 3.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--no-floor",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = spawn_run(&sc, &out);
     wait_for_log(&out, 50_000);
     let pid = pid_of("controller", &sc);
     signal(pid, "KILL");
@@ -944,13 +944,7 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 20.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--no-floor",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = spawn_run(&sc, &out);
     // 2 500 rows of about 400 bytes: past two flushes.
     wait_for_log(&out, 1_000_000);
     let pid = pid_of("plant", &sc);
@@ -989,13 +983,7 @@ fn a_controller_stopped_for_two_seconds_resumes_and_the_plant_re_arms() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scenario(dir.path(), 6.0, "");
     let out = dir.path().join("out");
-    let run = spawn(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--no-floor",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = spawn_run(&sc, &out);
     wait_for_log(&out, 200_000);
     let pid = pid_of("controller", &sc);
     signal(pid, "STOP");

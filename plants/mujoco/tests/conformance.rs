@@ -149,39 +149,35 @@ fn the_paper_arm_in_mujoco_has_armlooops_closed_form_dynamics_and_kinematics() {
     assert!(d_fast < 2e-2, "{d_fast}");
 }
 
-#[test]
-fn the_ur5_urdf_in_mujoco_has_armloops_crba_rnea_and_kinematics() {
-    let (u, text) = robot("ur5/ur5_robot.urdf", "base_link", "ee_link");
-    let chain = u.chain::<6>(URDF_GRAVITY).unwrap();
-    let cfg = config(ModelSource::Urdf(text), Some(&u), 6, URDF_GRAVITY);
-    let q0 = SVector::from([0.0, -1.2, 1.4, -1.6, -1.57, 0.0]);
-    let mut mj = MujocoArm::<6, 6>::new(&cfg, 1e-3, &q0, Noise::default()).unwrap();
-    let w = compare("UR5 (pose)", &chain, &mut mj);
-    assert!(w.iter().all(|e| *e < 1e-12), "{w:?}");
-    let d_fast = open_loop::<_, 6, 6>(chain, &cfg, Integrator::ImplicitFast, q0);
-    let d_rk4 = open_loop::<_, 6, 6>(chain, &cfg, Integrator::Rk4, q0);
-    eprintln!("UR5 open loop, 1 s: |Δq| implicitfast {d_fast:.2e} rad, rk4 {d_rk4:.2e} rad");
+/// One URDF arm on MuJoCo in task dimension D: the dynamics and kinematics at 100 states, and
+/// the open-loop runs from `q0`.
+fn urdf_arm<const N: usize, const D: usize>(file: &str, base: &str, tip: &str, q0: [f64; N]) {
+    let (u, text) = robot(file, base, tip);
+    let chain = u.chain::<N>(URDF_GRAVITY).unwrap();
+    let cfg = config(ModelSource::Urdf(text), Some(&u), N, URDF_GRAVITY);
+    let q0 = SVector::from(q0);
+    let mut mj = MujocoArm::<N, D>::new(&cfg, 1e-3, &q0, Noise::default()).unwrap();
+    let name = format!("{file} (D = {D})");
+    let w = compare(&name, &chain, &mut mj);
+    assert!(w.iter().all(|e| *e < 1e-12), "{name}: {w:?}");
+    let d_fast = open_loop::<_, N, D>(chain, &cfg, Integrator::ImplicitFast, q0);
+    let d_rk4 = open_loop::<_, N, D>(chain, &cfg, Integrator::Rk4, q0);
+    eprintln!("{name} open loop, 1 s: |Δq| implicitfast {d_fast:.2e} rad, rk4 {d_rk4:.2e} rad");
     assert!(d_rk4 < 1e-8, "{d_rk4}");
     assert!(d_fast < 2e-2, "{d_fast}");
 }
 
 #[test]
+fn the_ur5_urdf_in_mujoco_has_armloops_crba_rnea_and_kinematics() {
+    let q0 = [0.0, -1.2, 1.4, -1.6, -1.57, 0.0];
+    urdf_arm::<6, 6>("ur5/ur5_robot.urdf", "base_link", "ee_link", q0);
+}
+
+#[test]
 fn the_panda_urdf_in_mujoco_has_armloops_crba_rnea_and_kinematics() {
-    let (u, text) = robot("panda/panda.urdf", "panda_link0", "panda_hand");
-    let chain = u.chain::<7>(URDF_GRAVITY).unwrap();
-    let cfg = config(ModelSource::Urdf(text), Some(&u), 7, URDF_GRAVITY);
-    let q0 = SVector::from([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
-    let mut mj = MujocoArm::<7, 6>::new(&cfg, 1e-3, &q0, Noise::default()).unwrap();
-    let w = compare("Panda (pose)", &chain, &mut mj);
-    assert!(w.iter().all(|e| *e < 1e-12), "{w:?}");
-    let mut mj3 = MujocoArm::<7, 3>::new(&cfg, 1e-3, &q0, Noise::default()).unwrap();
-    let w3 = compare("Panda (position)", &chain, &mut mj3);
-    assert!(w3.iter().all(|e| *e < 1e-12), "{w3:?}");
-    let d_fast = open_loop::<_, 7, 6>(chain, &cfg, Integrator::ImplicitFast, q0);
-    let d_rk4 = open_loop::<_, 7, 6>(chain, &cfg, Integrator::Rk4, q0);
-    eprintln!("Panda open loop, 1 s: |Δq| implicitfast {d_fast:.2e} rad, rk4 {d_rk4:.2e} rad");
-    assert!(d_rk4 < 1e-8, "{d_rk4}");
-    assert!(d_fast < 2e-2, "{d_fast}");
+    let q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    urdf_arm::<7, 6>("panda/panda.urdf", "panda_link0", "panda_hand", q0);
+    urdf_arm::<7, 3>("panda/panda.urdf", "panda_link0", "panda_hand", q0);
 }
 
 #[test]
