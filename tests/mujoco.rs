@@ -35,8 +35,15 @@ fn the_shipped_mujoco_scenarios_track_and_run_again_to_the_bit() {
         let a = dir.path().join(format!("{name}-a"));
         let b = dir.path().join(format!("{name}-b"));
         for out in [&a, &b] {
-            let (code, _, err) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+            let (code, stdout, err) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
             assert_eq!(code, 0, "{name}: {err}");
+            // The URDF plant says what it lost; the MJCF one has no meshes to lose.
+            let urdf = name == "panda-circle-mujoco.toml";
+            assert_eq!(
+                stdout.contains("dropped the URDF's 20 mesh"),
+                urdf,
+                "{stdout}"
+            );
         }
         let log = |d: &Path| std::fs::read_to_string(d.join("log.csv")).unwrap();
         assert_eq!(log(&a), log(&b), "{name}: two sims differ");
@@ -86,6 +93,13 @@ fn bad_mujoco_values_and_a_refused_model_get_one_line_naming_the_field_and_exit_
         ),
         ("armature", "kind = \"mujoco\"\narmature = -0.1".into(), "plant.armature"),
         ("body", "kind = \"mujoco\"\nbody = \"nope\"".into(), "plant.body"),
+        ("base", "kind = \"mujoco\"\nbase = \"nope\"".into(), "plant.base"),
+        (
+            "contact",
+            "kind = \"mujoco\"\n[plant.contact]\npos = [0.4, 0.0, 0.3]\nhalf_size = [0.1, -0.1, 0.1]".into(),
+            "plant.contact.half_size",
+        ),
+        ("damping", "kind = \"mujoco\"\ndamping = [1.0]".into(), "plant.damping"),
         ("integrator", "kind = \"mujoco\"\nintegrator = \"verlet\"".into(), "plant.integrator"),
         ("model refused by MuJoCo", model_line, "plant.model"),
         (

@@ -55,6 +55,10 @@ pub(crate) fn run(a: RunArgs) -> Result<(), CliError> {
         transport,
     } = a;
     let sc = load(&scenario)?;
+    // The plant is built in its own process: build it here first, so that a model MuJoCo
+    // refuses is one line and exit 2 before anything starts.
+    armloop_sim::check_plant(&sc)
+        .map_err(|e| CliError::input(format!("{}: {e}", scenario.display())))?;
     let out = out.unwrap_or_else(|| launcher::default_out(&sc));
     let opts = RunOptions {
         wait,
@@ -69,6 +73,9 @@ pub(crate) fn run(a: RunArgs) -> Result<(), CliError> {
     let r = launcher::run(&scenario, &sc, &opts, &out).map_err(CliError::failed)?;
     print!("{}", launcher::format_report(&r));
     println!("wrote {}/{{log.csv,ticks.csv,summary.json,timing.json,controller.json,run.json,error.svg,latency.svg}}", out.display());
+    if let Some(note) = sc.plant_note() {
+        println!("{note}");
+    }
     if r.interrupted {
         Err(CliError::Exit(INTERRUPTED))
     } else if r.exit_codes == [0, 0] && r.plant.status == "ok" {

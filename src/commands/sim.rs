@@ -124,6 +124,9 @@ fn run_one(sc: &Scenario, out: Option<&Path>) -> Result<bool, CliError> {
         "  wrote {0}/log.csv, {0}/summary.json, {0}/error.svg, {0}/scenario.toml",
         dir.display()
     );
+    if let Some(note) = sc.plant_note() {
+        println!("  {note}");
+    }
     Ok(s.ok)
 }
 

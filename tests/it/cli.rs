@@ -774,10 +774,13 @@ fn a_mujoco_plant_without_the_feature_or_its_fields_on_the_builtin_plant_are_ref
     }
     for (i, (text, field)) in cases.into_iter().enumerate() {
         let sc = write(dir.path(), &format!("p{i}.toml"), &text);
-        let (code, out, err) =
-            armloop(&["sim", &sc, "--out", dir.path().join("o").to_str().unwrap()]);
-        assert_eq!(code, 2, "{field}: {out}{err}");
-        assert_eq!(err.lines().count(), 1, "{err}");
-        assert!(err.contains(field), "{err}");
+        // `run` too: it builds the plant before it starts a process.
+        for cmd in ["sim", "run"] {
+            let (code, out, err) =
+                armloop(&[cmd, &sc, "--out", dir.path().join("o").to_str().unwrap()]);
+            assert_eq!(code, 2, "{cmd}, {field}: {out}{err}");
+            assert_eq!(err.lines().count(), 1, "{cmd}: {err}");
+            assert!(err.contains(field), "{cmd}: {err}");
+        }
     }
 }

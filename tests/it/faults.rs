@@ -217,6 +217,8 @@ fn f32_run_from(start: u64) -> f64 {
 #[test]
 #[ignore = "long; run by .ci/run with --ignored"]
 fn an_f32_run_tracks_as_well_after_24_hours_as_in_its_first_minute() {
+    // CPU-bound for seconds: not beside the loop processes' tests.
+    let _g = crate::ipc::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // Issue 8: with time kept in T, the ulp of t in f32 passes the 1 ms period after about
     // 4.5 h, and the reference stalls or jumps. Time is now integer ticks, reduced in f64.
     let day = 86_400_000; // 24 h at 1 kHz
@@ -251,6 +253,8 @@ fn an_f32_run_tracks_as_well_after_24_hours_as_in_its_first_minute() {
 #[test]
 #[ignore = "long; run by .ci/run with --ignored"]
 fn an_hour_runs_in_the_memory_of_a_minute() {
+    // CPU-bound for seconds: not beside the loop processes' tests.
+    let _g = crate::ipc::SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // Issue 8: every log row was kept until the end (about 245 B a tick, 0.9 GB an hour) and
     // `duration = 1e6` aborted on a 152 GB allocation. The log now streams to disk and the
     // summary is accumulated: an hour of ticks (time-compressed: as fast as it computes, one

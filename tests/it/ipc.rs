@@ -9,7 +9,9 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
+/// Held by every test that runs the loop processes, and by the long CPU-bound ones (the loops
+/// miss ticks when a test beside them takes a core).
+pub(crate) static SERIAL: Mutex<()> = Mutex::new(());
 
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_armloop")
@@ -979,30 +981,34 @@ fn a_killed_plant_leaves_its_log_up_to_the_last_flush() {
 #[test]
 #[ignore = "spawns the loop processes; run by .ci/run with --ignored"]
 fn a_controller_stopped_for_two_seconds_resumes_and_the_plant_re_arms() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = tempfile::tempdir().unwrap();
-    let sc = scenario(dir.path(), 6.0, "");
-    let out = dir.path().join("out");
-    let run = spawn_run(&sc, &out);
-    wait_for_log(&out, 200_000);
-    let pid = pid_of("controller", &sc);
-    signal(pid, "STOP");
-    std::thread::sleep(Duration::from_secs(2));
-    signal(pid, "CONT");
-    let o = wait_with_timeout(run, Duration::from_secs(60));
-    let r = json(&out.join("run.json"));
-    assert!(
-        o.status.success(),
-        "{r}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert_eq!(r["controller"]["end"], "plant_ended", "{r}");
-    assert!(
-        r["controller"]["longest_stall_s"].as_f64().unwrap() >= 1.9,
-        "{r}"
-    );
-    assert!(r["plant"]["counts"]["rearms"].as_u64().unwrap() >= 1, "{r}");
-    assert_eq!(r["plant"]["status"], "ok", "{r}");
+    // A run of misses after the resume (the VM stalling) keeps the re-arm's 100 accepted
+    // commands from coming in a row: retried, as the other tests of the host's timing.
+    retry_host_stalls("controller stopped", || {
+        let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let dir = tempfile::tempdir().unwrap();
+        let sc = scenario(dir.path(), 6.0, "");
+        let out = dir.path().join("out");
+        let run = spawn_run(&sc, &out);
+        wait_for_log(&out, 200_000);
+        let pid = pid_of("controller", &sc);
+        signal(pid, "STOP");
+        std::thread::sleep(Duration::from_secs(2));
+        signal(pid, "CONT");
+        let o = wait_with_timeout(run, Duration::from_secs(60));
+        let r = json(&out.join("run.json"));
+        assert!(
+            o.status.success(),
+            "{r}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(r["controller"]["end"], "plant_ended", "{r}");
+        assert!(
+            r["controller"]["longest_stall_s"].as_f64().unwrap() >= 1.9,
+            "{r}"
+        );
+        assert!(r["plant"]["counts"]["rearms"].as_u64().unwrap() >= 1, "{r}");
+        assert_eq!(r["plant"]["status"], "ok", "{r}");
+    });
 }
 
 #[test]

@@ -135,6 +135,27 @@ pub(crate) fn rpy(p: &Placement<f64>) -> [f64; 3] {
     }
 }
 
+/// The mesh geometries (`<visual>` and `<collision>` with a `<mesh>`) a URDF has, which
+/// [`prepare`] drops: MuJoCo cannot load `package://` files. 0 for anything else.
+pub fn urdf_meshes(source: &ModelSource) -> usize {
+    let ModelSource::Urdf(text) = source else {
+        return 0;
+    };
+    let Ok(doc) = roxmltree::Document::parse(text) else {
+        return 0;
+    };
+    doc.descendants()
+        .filter(|n| n.has_tag_name("visual") || n.has_tag_name("collision"))
+        .filter(|n| {
+            n.descendants().any(|g| {
+                g.has_tag_name("mesh")
+                    && g.parent_element()
+                        .is_some_and(|p| p.has_tag_name("geometry"))
+            })
+        })
+        .count()
+}
+
 /// Prepares `source` for MuJoCo with `edits`.
 pub fn prepare(source: &ModelSource, edits: &Edits<'_>) -> Result<Prepared, SourceError> {
     match source {
@@ -147,8 +168,24 @@ pub fn prepare(source: &ModelSource, edits: &Edits<'_>) -> Result<Prepared, Sour
     }
 }
 
+/// The deepest nesting of elements accepted: the writer recurses once per level (a robot's
+/// model nests one body per joint; the Panda's MJCF is 14 deep).
+pub const MAX_DEPTH: usize = 256;
+
 fn parse(text: &str) -> Result<roxmltree::Document<'_>, SourceError> {
-    roxmltree::Document::parse(text).map_err(|e| SourceError::Xml(e.to_string()))
+    let doc = roxmltree::Document::parse(text).map_err(|e| SourceError::Xml(e.to_string()))?;
+    // Nodes are stored in document order, a parent before its children: one pass.
+    let mut depth = vec![0usize; doc.descendants().count() + 1];
+    for n in doc.descendants() {
+        let d = n.parent().map_or(0, |p| depth[p.id().get() as usize] + 1);
+        if d > MAX_DEPTH {
+            return Err(SourceError::Xml(format!(
+                "elements nested deeper than {MAX_DEPTH}"
+            )));
+        }
+        depth[n.id().get() as usize] = d;
+    }
+    Ok(doc)
 }
 
 /// Writes `node` and its subtree, asking `edit` about every element: drop it, or keep it with
@@ -538,6 +575,21 @@ mod tests {
                     ..
                 }
             ),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn a_model_nested_deeper_than_the_limit_is_refused_not_overflowed() {
+        let deep = format!(
+            "<mujoco><worldbody>{}{}</worldbody></mujoco>",
+            "<body>".repeat(100_000),
+            "</body>".repeat(100_000)
+        );
+        let site = Placement::identity();
+        let e = prepare(&ModelSource::Mjcf(deep), &edits(&[], &site, None)).unwrap_err();
+        assert!(
+            matches!(e, SourceError::Xml(ref m) if m.contains("deeper than")),
             "{e:?}"
         );
     }

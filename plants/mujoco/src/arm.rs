@@ -13,7 +13,7 @@
 //!   `mjData`).
 //!
 //! MuJoCo allocates its arena once, when the data is made: the loop does not allocate (the
-//! counting-allocator test in `tests/mujoco.rs` holds it to that).
+//! counting-allocator test in `plants/mujoco/tests/alloc.rs` holds it to that).
 use crate::error::MujocoError;
 use armloop_mujoco_model::source::{self, Edits, TaskObject};
 use armloop_mujoco_model::{MujocoConfig, SourceError, TASK_FRAME};

@@ -47,7 +47,8 @@ pub struct PlantSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub substeps: Option<u32>,
     /// MuJoCo: `euler`, `rk4`, `implicit` or `implicitfast` (default).
-    pub integrator: Integrator,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<Integrator>,
     /// MuJoCo: dry friction per joint, N·m (default: the model's own).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frictionloss: Option<Many>,
@@ -78,6 +79,7 @@ impl Scenario {
                 ("plant.body", p.body.is_some()),
                 ("plant.timestep", p.timestep.is_some()),
                 ("plant.substeps", p.substeps.is_some()),
+                ("plant.integrator", p.integrator.is_some()),
                 ("plant.frictionloss", p.frictionloss.is_some()),
                 ("plant.armature", p.armature.is_some()),
                 ("plant.damping", p.damping.is_some()),
@@ -113,6 +115,21 @@ impl Scenario {
         };
         self.plant_model = Some(source);
         Ok(())
+    }
+
+    /// What a user should know about the plant that is not an error: on MuJoCo, the URDF's
+    /// mesh geometries that were dropped.
+    pub fn plant_note(&self) -> Option<String> {
+        let n = self
+            .plant_model
+            .as_ref()
+            .map_or(0, armloop_mujoco_model::source::urdf_meshes);
+        (n > 0).then(|| {
+            format!(
+                "note: the MuJoCo plant dropped the URDF's {n} mesh geometries (MuJoCo cannot load \
+                 `package://` meshes): the arm has no collision shapes but those armloop adds"
+            )
+        })
     }
 
     /// The MuJoCo plant's configuration (None for the built-in plant), checked: an error
@@ -152,6 +169,19 @@ impl Scenario {
                 ));
             }
         }
+        if let Some((j, v)) = self
+            .urdf
+            .as_ref()
+            .and_then(|u| u.locked.iter().find(|(_, v)| *v != 0.0))
+        {
+            return Err(err(
+                "arm.lock",
+                format!(
+                    "`{j}` is held at {v}, and the MuJoCo plant welds the joints off the chain at 0 \
+                     (hold it at 0, or drive it)"
+                ),
+            ));
+        }
         let n = names.len();
         let substeps = p.substeps.unwrap_or(1);
         let joints = p.joints.clone().unwrap_or(names);
@@ -171,7 +201,7 @@ impl Scenario {
             site,
             timestep: p.timestep.unwrap_or(self.dt() / f64::from(substeps.max(1))),
             substeps,
-            integrator: p.integrator,
+            integrator: p.integrator.unwrap_or_default(),
             frictionloss: per_joint("plant.frictionloss", &p.frictionloss)?,
             armature: per_joint("plant.armature", &p.armature)?,
             damping: per_joint("plant.damping", &p.damping)?,

@@ -58,6 +58,23 @@ pub fn scenario_plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
     }
 }
 
+/// Builds the scenario's plant once and drops it: what `run` checks before it starts any
+/// process, so that a model MuJoCo refuses (or a build without MuJoCo) is bad input there too.
+pub fn check_plant(sc: &Scenario) -> Result<(), ScenarioError> {
+    struct Check;
+    impl armloop_scenario::build::Visit for Check {
+        type Out = Result<(), ScenarioError>;
+        fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+            self,
+            sc: &Scenario,
+            arms: Arms<A, N, D>,
+        ) -> Self::Out {
+            scenario_plant(sc, &arms).map(drop)
+        }
+    }
+    armloop_scenario::build::dispatch(sc, Check)?
+}
+
 #[cfg(feature = "mujoco")]
 fn mujoco<A, const N: usize, const D: usize>(
     sc: &Scenario,
