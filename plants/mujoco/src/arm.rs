@@ -23,9 +23,9 @@ use armloop_shared::spatial::{Mat3, Placement, Vec3};
 use armloop_shared::task::{task_point, task_rows};
 use armloop_shared::{Measurement, SMatrix, SVector};
 use mujoco_rs::mujoco_c::{mjtDisableBit, mjtWarning};
-use mujoco_rs::prelude::{MjData, MjModel, MjtJoint, MjtObjBase};
+use mujoco_rs::prelude::{MjData, MjLogMessage, MjModel, MjtJoint, MjtLogLevel, MjtObjBase};
 use std::cell::RefCell;
-use std::sync::Arc;
+use std::sync::{Arc, Once};
 
 type Data = MjData<Arc<MjModel>>;
 
@@ -47,6 +47,31 @@ pub struct MujocoArm<const N: usize, const D: usize> {
     bad_qacc: i32,
     /// Geometry elements dropped from a URDF (meshes), for the note.
     pub dropped_meshes: usize,
+}
+
+/// MuJoCo's messages. Its warnings are counted in the data (a bad acceleration ends the run as
+/// a divergence), so nothing is printed, or written to `MUJOCO_LOG.TXT`, from the loop. An
+/// error (after which MuJoCo ends the process with exit code 1, whatever the handler does) is
+/// one line on stderr.
+fn on_message(m: &MjLogMessage) {
+    if m.level() == MjtLogLevel::mjLOG_ERROR {
+        eprintln!("error: MuJoCo: {}", m.subject());
+    }
+}
+
+static MESSAGES: Once = Once::new();
+
+/// Installs [`on_message`] once, before the first model is compiled.
+fn route_messages() {
+    MESSAGES.call_once(|| {
+        // SAFETY: every use of MuJoCo in armloop goes through `MujocoArm::new`, which calls
+        // this first; a second thread that calls it meanwhile waits on the `Once`, so no thread
+        // uses MuJoCo while the handler is set. `on_message` neither panics nor logs to MuJoCo.
+        #[allow(unsafe_code)]
+        unsafe {
+            mujoco_rs::prelude::set_log_handler(on_message)
+        };
+    });
 }
 
 fn compile(xml: &str) -> Result<MjModel, MujocoError> {
@@ -80,6 +105,7 @@ impl<const N: usize, const D: usize> MujocoArm<N, D> {
         noise: Noise,
     ) -> Result<Self, MujocoError> {
         config.validate(period)?;
+        route_messages();
         if config.joints.len() != N {
             return Err(MujocoError::Dofs {
                 model: config.joints.len(),
