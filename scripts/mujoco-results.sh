@@ -2,7 +2,8 @@
 # The laws on MuJoCo beside the built-in plant (README, "MuJoCo"): for each case, a sweep of
 # controller.law over paper, naive and exact on the built-in plant, and on MuJoCo with the
 # MuJoCo Menagerie Panda's joint armature (0.1 kg·m²) and damping (1 N·m·s/rad) off and on.
-# Prints a Markdown table. Needs the `mujoco` feature: `source scripts/mujoco.sh` first.
+# Prints a Markdown table: RMS of the position error over the last second, the 2 % settling time
+# (— when not reached) and max |τ| of each run. Needs the `mujoco` feature: `source scripts/mujoco.sh` first.
 #   bash scripts/mujoco-results.sh [ARMLOOP_BIN] [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,13 +36,16 @@ def rows(d):
         return list(csv.DictReader(open(f"{out}/{d}/results.csv")))
     except FileNotFoundError:
         return []
-def fmt(r):
+def cell(r):
     if r is None:
         return "—"
     if r["status"] != "ok":
         return r["status"]
-    return f'{float(r["rms_last_second"]):.2e}'
-print("| case | law | built-in RMS [m] | MuJoCo, off: RMS [m] | MuJoCo, armature + damping: RMS [m] | settling [s] | max abs tau [N·m] |")
+    st = r["settling_time"]
+    st = f"{float(st):.2f} s" if st not in ("", "nan") else "—"
+    return f'{float(r["rms_last_second"]):.1e} m, {st}, {float(r["max_abs_tau"]):.0f} N·m'
+combos = [(0, 0), (0.1, 0), (0, 1), (0.1, 1)]
+print("| case | law | built-in | MuJoCo, off | armature 0.1 | damping 1 | both |")
 print("|---|---|---|---|---|---|---|")
 for c in cases:
     b = {r["controller.law"]: r for r in rows(f"{c}-builtin")}
@@ -50,9 +54,6 @@ for c in cases:
         pick = lambda a, d: next((r for r in m if r["controller.law"] == law
                                   and float(r["plant.armature"]) == a
                                   and float(r["plant.damping"]) == d), None)
-        off, on = pick(0, 0), pick(0.1, 1)
-        st = on["settling_time"] if on and on["settling_time"] not in ("", "nan") else "—"
-        st = f"{float(st):.3f}" if st != "—" else st
-        tau = f'{float(on["max_abs_tau"]):.1f}' if on else "—"
-        print(f"| {c} | {law} | {fmt(b.get(law))} | {fmt(off)} | {fmt(on)} | {st} | {tau} |")
+        cells = [cell(b.get(law))] + [cell(pick(a, d)) for a, d in combos]
+        print(f"| {c} | {law} | " + " | ".join(cells) + " |")
 PY
