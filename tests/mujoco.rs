@@ -164,3 +164,40 @@ fn the_table_stops_the_hand_and_the_run_says_it_did_not_track() {
     // little), 4 cm above the reference's 37 cm.
     assert!((z - 0.41).abs() < 2e-3, "z = {z}");
 }
+
+#[test]
+fn a_sweep_runs_its_points_on_mujoco() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = variant(dir.path(), "panda-circle-mujoco.toml", 3.0, &[]);
+    let out = dir.path().join("sweep");
+    let (code, stdout, err) = armloop(&[
+        "sweep",
+        &sc,
+        "--grid",
+        "controller.law=paper,naive",
+        "--grid",
+        "plant.damping=0,1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    // Each point ran on MuJoCo with its own damping: the paper law's error grows with it.
+    let rms = |law: &str, damping: &str| -> f64 {
+        let r = rows
+            .iter()
+            .find(|r| r[col("controller.law")] == law && r[col("plant.damping")] == damping)
+            .unwrap();
+        assert_eq!(r[col("status")], "ok", "{r:?}");
+        r[col("rms_last_second")].parse().unwrap()
+    };
+    assert!(rms("paper", "1") > 10.0 * rms("paper", "0"), "{text}");
+}
