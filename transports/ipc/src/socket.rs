@@ -183,18 +183,13 @@ impl SocketPlant {
         let deadline = armloop_rt::os::now_ns() + (timeout_s * 1e9) as u64;
         let mut buf = [0u8; TorqueCommand::WIRE_BYTES + 1];
         loop {
-            if armloop_rt::os::stop_requested() {
-                return Err(IpcError::Interrupted {
-                    before: "a controller connected",
-                });
-            }
-            if armloop_rt::os::now_ns() > deadline {
-                return Err(IpcError::NoPeer {
-                    what: "no controller said hello",
-                    addr: peer.to_string(),
-                    waited_s: timeout_s,
-                });
-            }
+            still_waiting(
+                deadline,
+                "a controller connected",
+                "no controller said hello",
+                peer,
+                timeout_s,
+            )?;
             let _ = socket.ensure_connected(peer);
             if let Some(n) = socket.recv(&mut buf).map_err(socket_error("recv", peer))? {
                 if TorqueCommand::from_le_bytes(&buf[..n])
@@ -263,18 +258,13 @@ impl SocketController {
         .to_le_bytes();
         let mut buf = [0u8; PlantState::WIRE_BYTES + 1];
         loop {
-            if armloop_rt::os::stop_requested() {
-                return Err(IpcError::Interrupted {
-                    before: "the plant started",
-                });
-            }
-            if armloop_rt::os::now_ns() > deadline {
-                return Err(IpcError::NoPeer {
-                    what: "no plant answered",
-                    addr: peer.to_string(),
-                    waited_s: timeout_s,
-                });
-            }
+            still_waiting(
+                deadline,
+                "the plant started",
+                "no plant answered",
+                peer,
+                timeout_s,
+            )?;
             if socket.ensure_connected(peer).is_ok() {
                 let _ = socket.send(&hello);
             }
@@ -322,4 +312,26 @@ impl ControllerLink for SocketController {
             .map(|_| ())
             .map_err(|e| LinkError::os(LinkOp::Block, &e))
     }
+}
+
+/// One round of a handshake's wait: an error once a signal asked to stop (`before`: what had
+/// not happened yet) or the deadline passed (`what`: what the peer at `peer` did not do).
+fn still_waiting(
+    deadline: u64,
+    before: &'static str,
+    what: &'static str,
+    peer: &str,
+    timeout_s: f64,
+) -> Result<(), IpcError> {
+    if armloop_rt::os::stop_requested() {
+        return Err(IpcError::Interrupted { before });
+    }
+    if armloop_rt::os::now_ns() > deadline {
+        return Err(IpcError::NoPeer {
+            what,
+            addr: peer.to_string(),
+            waited_s: timeout_s,
+        });
+    }
+    Ok(())
 }
