@@ -169,35 +169,84 @@ fn the_table_stops_the_hand_and_the_run_says_it_did_not_track() {
 fn a_sweep_runs_its_points_on_mujoco() {
     let dir = tempfile::tempdir().unwrap();
     let sc = variant(dir.path(), "panda-circle-mujoco.toml", 3.0, &[]);
-    let out = dir.path().join("sweep");
-    let (code, stdout, err) = armloop(&[
-        "sweep",
+    let rms = sweep_rms(
+        dir.path(),
         &sc,
-        "--grid",
-        "controller.law=paper,naive",
-        "--grid",
-        "plant.damping=0,1",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+        &["controller.law=paper,naive", "plant.damping=0,1"],
+        4,
+    );
+    // Each point ran on MuJoCo with its own damping: the paper law's error grows with it.
+    let paper = |d: &str| rms(&[("controller.law", "paper"), ("plant.damping", d)]);
+    assert!(paper("1") > 10.0 * paper("0"));
+}
+
+/// Sweeps `sc` over `grids` (each `field=a,b,…`), checks it made `points` rows, all `ok`, and
+/// gives each row's `rms_last_second` by the values of its grid fields.
+fn sweep_rms(
+    dir: &Path,
+    sc: &str,
+    grids: &[&str],
+    points: usize,
+) -> impl Fn(&[(&str, &str)]) -> f64 {
+    let out = dir.join("sweep");
+    let mut args = vec!["sweep", sc];
+    for g in grids {
+        args.extend(["--grid", g]);
+    }
+    args.extend(["--out", out.to_str().unwrap()]);
+    let (code, stdout, err) = armloop(&args);
     assert_eq!(code, 0, "{stdout}{err}");
     let text = std::fs::read_to_string(out.join("results.csv")).unwrap();
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = text
+    let header: Vec<String> = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows: Vec<Vec<String>> = text
         .lines()
         .skip(1)
-        .map(|l| l.split(',').collect())
+        .map(|l| l.split(',').map(String::from).collect())
         .collect();
-    assert_eq!(rows.len(), 4, "{rows:?}");
-    // Each point ran on MuJoCo with its own damping: the paper law's error grows with it.
-    let rms = |law: &str, damping: &str| -> f64 {
+    assert_eq!(rows.len(), points, "{text}");
+    move |at: &[(&str, &str)]| {
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
         let r = rows
             .iter()
-            .find(|r| r[col("controller.law")] == law && r[col("plant.damping")] == damping)
-            .unwrap();
+            .find(|r| at.iter().all(|(f, v)| r[col(f)] == *v))
+            .unwrap_or_else(|| panic!("no row at {at:?}"));
         assert_eq!(r[col("status")], "ok", "{r:?}");
         r[col("rms_last_second")].parse().unwrap()
-    };
-    assert!(rms("paper", "1") > 10.0 * rms("paper", "0"), "{text}");
+    }
+}
+
+/// Does eq. 19 take an unmodelled dynamics error for Jacobian error? With Ĵ = J there is no
+/// Jacobian error to take it for, yet the paper law still tracks several times worse than the
+/// exact law; and unmodelled damping scales both laws' errors alike, so the paper law's excess
+/// is a multiple of whatever error the inner loop leaves, not a reaction to this one
+/// (docs/mujoco.md, "Is it the Jacobian?").
+#[test]
+fn with_an_exact_jacobian_damping_costs_the_paper_law_what_it_costs_the_exact_law() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = variant(dir.path(), "panda-circle-mujoco.toml", 5.0, &[]);
+    let rms = sweep_rms(
+        dir.path(),
+        &sc,
+        &[
+            "controller.law=paper,exact",
+            "jacobian_error.k=0",
+            "plant.damping=0,1",
+        ],
+        4,
+    );
+    let at = |law: &str, d: &str| rms(&[("controller.law", law), ("plant.damping", d)]);
+    let ratio_off = at("paper", "0") / at("exact", "0");
+    let ratio_on = at("paper", "1") / at("exact", "1");
+    assert!(ratio_off > 3.0 && ratio_on > 3.0, "{ratio_off} {ratio_on}");
+    assert!(at("exact", "1") > 30.0 * at("exact", "0"));
+    assert!(
+        ratio_on < 2.0 * ratio_off,
+        "damping singles out eq. 19: {ratio_off} → {ratio_on}"
+    );
 }
