@@ -177,6 +177,28 @@ impl Visit for Bench<'_> {
                 BatchSize::SmallInput,
             )
         });
+        // The same step as the plant process takes it: after a 1 ms sleep, with its caches and
+        // branch predictors cooled by whatever ran meanwhile (docs/benchmarks.md). Criterion
+        // counts only the step; the sleeps make this group take about 10 s per arm.
+        let mut g = c.benchmark_group("plant_step_after_sleep");
+        g.warm_up_time(std::time::Duration::from_millis(100));
+        g.measurement_time(std::time::Duration::from_millis(300));
+        g.sample_size(10);
+        g.bench_function(format!("{name}/f64"), |b| {
+            b.iter_custom(|iters| {
+                let mut p = plant.clone();
+                let mut spent = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    std::thread::sleep(std::time::Duration::from_millis(1));
+                    let t = std::time::Instant::now();
+                    p.advance(black_box(&out.tau)).unwrap();
+                    black_box(p.measure().unwrap());
+                    spent += t.elapsed();
+                }
+                spent
+            })
+        });
+        g.finish();
     }
 }
 
