@@ -1,6 +1,7 @@
-//! The mock robot: the simulated arm of `armloop-plant` 5 cm off the hold point, answering
-//! each command with its next state until the driver goes quiet.
-use super::wire::{decode, encode};
+//! The mock robot: the simulated arm of `armloop-plant` 5 cm off the hold point. On its own
+//! 1 kHz clock it sends its state, then applies the command that answers it, until the driver
+//! goes quiet.
+use super::driver::{decode, encode};
 use super::V2;
 use armloop_plant::{Noise, Plant, PlantConfig};
 use armloop_rt::plant_loop::Arm;
@@ -17,7 +18,10 @@ pub(crate) fn run(driver: &str) -> std::io::Result<()> {
         .inverse_kinematics(&V2::new(0.55, 4.95), Elbow::Up)
         .expect("in reach");
     let mut plant = Plant::new(arm, PlantConfig::default(), q0, Noise::default());
+    let start = std::time::Instant::now();
     for seq in 0u64.. {
+        let slot = start + std::time::Duration::from_millis(seq);
+        std::thread::sleep(slot.saturating_duration_since(std::time::Instant::now()));
         let s = *plant.state();
         sock.send(&encode::<40>(seq, &[s.q[0], s.q[1], s.qd[0], s.qd[1]]))?;
         let mut c = [0u8; 24];
