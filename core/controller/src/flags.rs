@@ -196,6 +196,16 @@ pub enum Field {
     ReflexTicks,
     /// `ReflexConfig.floor`: the collision reflex's floor.
     ReflexFloor,
+    /// `ObserverConfig.dt`: the state observer's sample time.
+    ObserverDt,
+    /// `ObserverConfig.delay`: the readings' delay, samples.
+    ObserverDelay,
+    /// `ObserverConfig.q_noise/qd_noise`: the readings' noise.
+    ObserverNoise,
+    /// `ObserverConfig.jerk`: the observer's white jerk.
+    ObserverJerk,
+    /// `ObserverConfig.cutoff_hz`: the differences' low-pass cut-off.
+    ObserverCutoff,
 }
 
 impl Field {
@@ -249,11 +259,16 @@ impl Field {
             Self::ReflexForgetting => "ReflexConfig.forgetting",
             Self::ReflexTicks => "ReflexConfig.ticks",
             Self::ReflexFloor => "ReflexConfig.floor",
+            Self::ObserverDt => "ObserverConfig.dt",
+            Self::ObserverDelay => "ObserverConfig.delay",
+            Self::ObserverNoise => "ObserverConfig.q_noise/qd_noise",
+            Self::ObserverJerk => "ObserverConfig.jerk",
+            Self::ObserverCutoff => "ObserverConfig.cutoff_hz",
         }
     }
 
     /// Every field, for a shell's mapping to be checked against.
-    pub const ALL: [Field; 47] = [
+    pub const ALL: [Field; 52] = [
         Self::GainsKp,
         Self::GainsKv,
         Self::InverseRatioMin,
@@ -301,6 +316,11 @@ impl Field {
         Self::ReflexForgetting,
         Self::ReflexTicks,
         Self::ReflexFloor,
+        Self::ObserverDt,
+        Self::ObserverDelay,
+        Self::ObserverNoise,
+        Self::ObserverJerk,
+        Self::ObserverCutoff,
     ];
 }
 

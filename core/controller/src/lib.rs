@@ -12,6 +12,7 @@ pub mod gains;
 pub mod inverse;
 pub mod jacobian_error;
 pub mod law;
+pub mod observe;
 pub mod paper;
 pub mod resume;
 pub mod safety;
@@ -26,6 +27,9 @@ pub use gains::Gains;
 pub use inverse::GuardedInverse;
 pub use jacobian_error::JacobianModel;
 pub use law::Law;
+pub use observe::{
+    JointEstimate, JointReading, Observer, ObserverConfig, ObserverKind, ObserverState,
+};
 pub use paper::PaperLaw;
 pub use resume::{Resume, ResumeState};
 pub use tracker::{Tracker, TrackerState};
