@@ -106,7 +106,7 @@ def contact():
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(title="law", fontsize=8)
-    fig.suptitle("panda-table-mujoco: the reference goes 4 cm into a table nobody modelled")
+    fig.suptitle("panda-table-mujoco: the reference goes 3 cm into a table nobody modelled")
     fig.tight_layout()
     fig.savefig(os.path.join(ROOT, "docs/plots/contact-table.png"), dpi=90)
 

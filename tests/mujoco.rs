@@ -122,6 +122,10 @@ fn bad_mujoco_values_and_a_refused_model_get_one_line_naming_the_field_and_exit_
         assert_eq!(lines.len(), 1, "{what}: {err}");
         assert!(lines[0].contains(field), "{what}: {err}");
         assert!(!err.contains("panicked"), "{what}: {err}");
+        if what == "model refused by MuJoCo" {
+            // MuJoCo's own words: the joint type it does not know.
+            assert!(lines[0].contains("nonsense"), "{err}");
+        }
     }
 }
 
@@ -137,7 +141,11 @@ fn run_drives_the_mujoco_plant_over_iceoryx2_without_allocating() {
         serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
     assert_eq!(t["counts"]["ticks"], 1000, "{t}");
     assert_eq!(t["loop_allocations"], 0, "{t}");
-    assert!(t["plant_step"]["p50"].as_f64().unwrap() > 0.0, "{t}");
+    // Every tick's plant step timed, and the arm tracked (the run's summary says `ok`).
+    assert_eq!(t["plant_step"]["count"], 1000, "{t}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "ok", "{summary}");
 }
 
 #[test]

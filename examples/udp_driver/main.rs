@@ -32,6 +32,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .args(["mock", &me])
         .spawn()?;
     sock.connect(sock.peek_from(&mut [0u8; 40])?.1)?;
+    // Once the robot is up, a silent robot is a fault within 20 samples.
+    sock.set_read_timeout(Some(std::time::Duration::from_millis(20)))?;
     let (model, hold) = (TwoLink::paper(), V2::new(0.5, 5.0));
     let mut arm = driver::UdpArm {
         sock,

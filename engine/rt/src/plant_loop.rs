@@ -45,8 +45,14 @@ use serde::Serialize;
 ///   else the URDF's).
 /// - **advance**: send τ to the arm and return; the torque holds for the period.
 ///
+/// What the controller does with them: every law reads q, q̇, X and Ẋ; the paper law (eq. 19)
+/// also feeds back q̈ and Ẍ, the response to the previous command, so their quality and delay
+/// set its error (README, "MuJoCo"). An arm that measures neither can leave them to the
+/// controller's observers (`armloop_controller::observe`: q̂, q̂̇, q̂̈ from the encoders, X̂, Ẋ̂, Ẍ̂
+/// through the model), or make them in the driver, as `examples/udp_driver/` does.
+///
 /// What it must never do on this path: allocate (the loop is checked to make no heap call
-/// after start-up), block past its own short timeout, take a lock another thread may hold, or
+/// after start-up), block past its own short timeout (a few periods), take a lock another thread may hold, or
 /// panic. A fault (a silent robot, a state out of sequence, a drive error, a diverged
 /// simulation) is returned as [`Arm::Error`], a `Copy` value made without allocating: the loop
 /// then ends the run with [`PlantEnd::Arm`], which the plant process reports and maps to exit

@@ -145,13 +145,20 @@ fn the_paper_arm_in_mujoco_has_armlooops_closed_form_dynamics_and_kinematics() {
     let d_fast = open_loop(arm, &cfg, Integrator::ImplicitFast, q0);
     let d_rk4 = open_loop(arm, &cfg, Integrator::Rk4, q0);
     eprintln!("2-link open loop, 1 s: |Δq| implicitfast {d_fast:.2e} rad, rk4 {d_rk4:.2e} rad");
-    assert!(d_rk4 < 1e-8, "{d_rk4}");
-    assert!(d_fast < 2e-2, "{d_fast}");
+    // Measured: 4e-13 and 7e-4 rad.
+    assert!(d_rk4 < 1e-11, "{d_rk4}");
+    assert!(d_fast < 2e-3, "{d_fast}");
 }
 
 /// One URDF arm on MuJoCo in task dimension D: the dynamics and kinematics at 100 states, and
-/// the open-loop runs from `q0`.
-fn urdf_arm<const N: usize, const D: usize>(file: &str, base: &str, tip: &str, q0: [f64; N]) {
+/// the open-loop runs from `q0`, which end within `bounds` (RK4, implicitfast) rad of armloop's.
+fn urdf_arm<const N: usize, const D: usize>(
+    file: &str,
+    base: &str,
+    tip: &str,
+    q0: [f64; N],
+    bounds: [f64; 2],
+) {
     let (u, text) = robot(file, base, tip);
     let chain = u.chain::<N>(URDF_GRAVITY).unwrap();
     let cfg = config(ModelSource::Urdf(text), Some(&u), N, URDF_GRAVITY);
@@ -163,21 +170,41 @@ fn urdf_arm<const N: usize, const D: usize>(file: &str, base: &str, tip: &str, q
     let d_fast = open_loop::<_, N, D>(chain, &cfg, Integrator::ImplicitFast, q0);
     let d_rk4 = open_loop::<_, N, D>(chain, &cfg, Integrator::Rk4, q0);
     eprintln!("{name} open loop, 1 s: |Δq| implicitfast {d_fast:.2e} rad, rk4 {d_rk4:.2e} rad");
-    assert!(d_rk4 < 1e-8, "{d_rk4}");
-    assert!(d_fast < 2e-2, "{d_fast}");
+    assert!(d_rk4 < bounds[0], "{d_rk4}");
+    assert!(d_fast < bounds[1], "{d_fast}");
 }
 
 #[test]
 fn the_ur5_urdf_in_mujoco_has_armloops_crba_rnea_and_kinematics() {
     let q0 = [0.0, -1.2, 1.4, -1.6, -1.57, 0.0];
-    urdf_arm::<6, 6>("ur5/ur5_robot.urdf", "base_link", "ee_link", q0);
+    // Measured: 2e-10 and 3e-3 rad.
+    urdf_arm::<6, 6>(
+        "ur5/ur5_robot.urdf",
+        "base_link",
+        "ee_link",
+        q0,
+        [2e-9, 8e-3],
+    );
 }
 
 #[test]
 fn the_panda_urdf_in_mujoco_has_armloops_crba_rnea_and_kinematics() {
     let q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
-    urdf_arm::<7, 6>("panda/panda.urdf", "panda_link0", "panda_hand", q0);
-    urdf_arm::<7, 3>("panda/panda.urdf", "panda_link0", "panda_hand", q0);
+    // Measured: 2e-9 and 6e-3 rad.
+    urdf_arm::<7, 6>(
+        "panda/panda.urdf",
+        "panda_link0",
+        "panda_hand",
+        q0,
+        [2e-8, 1.5e-2],
+    );
+    urdf_arm::<7, 3>(
+        "panda/panda.urdf",
+        "panda_link0",
+        "panda_hand",
+        q0,
+        [2e-8, 1.5e-2],
+    );
 }
 
 #[test]
