@@ -6,9 +6,11 @@ pub mod closed_loop;
 pub mod divergence;
 pub mod plant;
 pub mod sensor;
+pub mod sensor_chain;
 
 pub use armloop_shared::{rk4_step, JointState};
 pub use closed_loop::{run, run_each, RunResult, Status, TickOutput, TickRecord};
 pub use divergence::Divergence;
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Noise, Sensor};
+pub use sensor_chain::{SensorChain, SensorChainConfig, SensorChainError, Velocity};

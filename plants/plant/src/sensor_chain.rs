@@ -1,0 +1,182 @@
+//! What a real arm's joint sensors make of the plant's state, between the plant and the
+//! controller: encoders that count, a drive's velocity, and a delay.
+//!
+//! Each sample, from the plant's measurement (its exact state, with `[noise]` added):
+//! 1. **Encoders**: q rounded to the nearest of `counts` per revolution (a revolute joint; a
+//!    prismatic one's reading is rounded to the same step in metres).
+//! 2. **Velocity**: as the drive gives it, the difference of successive encoder readings
+//!    through a first-order low-pass ([`Velocity::Drive`]); or a tachometer, the exact q̇ plus
+//!    white noise ([`Velocity::Tachometer`]); or the plant's own ([`Velocity::Exact`]).
+//! 3. **Delay**: every reading, joint and task, `delay` samples late (0, 1 or 2); until the
+//!    first reading is that old, the first one.
+//!
+//! q̈ and, without an external tracker, X, Ẋ and Ẍ are not sensed: their fields keep the
+//! plant's values, for the log that judges the run, and the controller is configured not to
+//! read them (its observer estimates them; `armloop_controller::observe`). Seeded and
+//! deterministic: the same seed and the same states give the same readings, so a replay that
+//! runs the chain again on the logged states sees what the controller saw.
+use armloop_shared::{Measurement, SVector};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+
+/// How the controller is given q̇.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Velocity {
+    /// The plant's own (with `[noise]`).
+    Exact,
+    /// The drive's: encoder differences through a first-order low-pass at `cutoff_hz`.
+    Drive {
+        /// Hz.
+        cutoff_hz: f64,
+    },
+    /// A tachometer: the exact q̇ plus white noise of this standard deviation, rad/s.
+    Tachometer {
+        /// rad/s.
+        noise: f64,
+    },
+}
+
+/// The chain's settings, checked by [`SensorChain::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorChainConfig<const N: usize> {
+    /// Encoder counts per revolution per joint (None: q as the plant gives it).
+    pub counts: Option<[f64; N]>,
+    /// q̇.
+    pub velocity: Velocity,
+    /// Samples every reading is late by (0, 1 or 2).
+    pub delay: u8,
+    /// The sample time, s.
+    pub dt: f64,
+    /// The seed of the tachometer's noise.
+    pub seed: u64,
+}
+
+impl<const N: usize> SensorChainConfig<N> {
+    /// One encoder step per joint, rad (None: exact q).
+    pub fn step(&self) -> Option<[f64; N]> {
+        self.counts
+            .map(|c| c.map(|c| 2.0 * core::f64::consts::PI / c))
+    }
+}
+
+/// A bad [`SensorChainConfig`] value: the field and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SensorChainError {
+    /// `counts`, `velocity`, `delay` or `dt`.
+    pub field: &'static str,
+    /// Why.
+    pub reason: &'static str,
+}
+
+impl core::fmt::Display for SensorChainError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field, self.reason)
+    }
+}
+
+impl core::error::Error for SensorChainError {}
+
+/// The chain and its state: the delay line, the drive's filter, the noise generator.
+#[derive(Clone, Debug)]
+pub struct SensorChain<const N: usize, const D: usize> {
+    cfg: SensorChainConfig<N>,
+    step: Option<[f64; N]>,
+    alpha: f64,
+    rng: Pcg64Mcg,
+    line: [Measurement<f64, N, D>; 3],
+    seen: u64,
+    last_q: SVector<f64, N>,
+    qd: SVector<f64, N>,
+}
+
+impl<const N: usize, const D: usize> SensorChain<N, D> {
+    /// Checks `cfg` and makes the chain.
+    pub fn new(cfg: SensorChainConfig<N>) -> Result<Self, SensorChainError> {
+        let bad = |field, reason| Err(SensorChainError { field, reason });
+        if !(cfg.dt > 0.0 && cfg.dt.is_finite()) {
+            return bad("dt", "must be finite and > 0");
+        }
+        if let Some(c) = &cfg.counts {
+            if !c
+                .iter()
+                .all(|c| (16.0..=4_294_967_296.0).contains(c) && c.fract() == 0.0)
+            {
+                return bad(
+                    "counts",
+                    "must be whole numbers from 16 to 2^32 per revolution",
+                );
+            }
+        }
+        if cfg.delay > 2 {
+            return bad("delay", "must be 0, 1 or 2 samples");
+        }
+        let alpha = match cfg.velocity {
+            Velocity::Exact => 1.0,
+            Velocity::Drive { cutoff_hz } => {
+                if !(cutoff_hz > 0.0 && cutoff_hz < 0.5 / cfg.dt) {
+                    return bad(
+                        "velocity",
+                        "the drive's cut-off must be > 0 and below the Nyquist frequency",
+                    );
+                }
+                1.0 - (-2.0 * core::f64::consts::PI * cutoff_hz * cfg.dt).exp()
+            }
+            Velocity::Tachometer { noise } => {
+                if !(noise >= 0.0 && noise.is_finite()) {
+                    return bad("velocity", "the tachometer's noise must be finite and >= 0");
+                }
+                1.0
+            }
+        };
+        Ok(Self {
+            step: cfg.step(),
+            cfg,
+            alpha,
+            rng: Pcg64Mcg::seed_from_u64(cfg.seed),
+            line: [Measurement::zeros(); 3],
+            seen: 0,
+            last_q: SVector::zeros(),
+            qd: SVector::zeros(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SensorChainConfig<N> {
+        &self.cfg
+    }
+
+    /// What the controller is given at this sample, from the plant's measurement `m`.
+    pub fn sense(&mut self, m: &Measurement<f64, N, D>) -> Measurement<f64, N, D> {
+        let mut s = *m;
+        if let Some(step) = &self.step {
+            s.q = SVector::from_fn(|i, _| (m.q[i] / step[i]).round() * step[i]);
+        }
+        s.qd = match self.cfg.velocity {
+            Velocity::Exact => m.qd,
+            Velocity::Drive { .. } => {
+                if self.seen > 0 {
+                    let raw = (s.q - self.last_q) / self.cfg.dt;
+                    self.qd += (raw - self.qd) * self.alpha;
+                }
+                self.qd
+            }
+            Velocity::Tachometer { noise } => {
+                let mut qd = m.qd;
+                if let Ok(n) = Normal::new(0.0, noise) {
+                    if noise > 0.0 {
+                        qd.iter_mut().for_each(|v| *v += n.sample(&mut self.rng));
+                    }
+                }
+                qd
+            }
+        };
+        self.last_q = s.q;
+        // The delay line: slot k mod 3 holds sample k.
+        let d = u64::from(self.cfg.delay);
+        self.line[(self.seen % 3) as usize] = s;
+        let out = self.line[(self.seen.saturating_sub(d) % 3) as usize];
+        self.seen += 1;
+        out
+    }
+}
