@@ -40,14 +40,17 @@ fn count<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: us
     let mut plant = armloop_sim::plant(sc, arms);
     let mut ctl = armloop_sim::tracking::<T, A, N, D>(sc, arms).unwrap();
     let mut guard = armloop_sim::guard(sc, arms).unwrap();
+    let mut chain = armloop_sim::sensor_chain::<N, D>(sc).unwrap();
     // Warm up once: any lazy initialisation happens here, before the loop is measured.
     let m = plant.measure().unwrap();
     let (_, out) = ctl.step(&m, false);
     plant.advance(&guard.apply(&m, Some(&out.tau)).0).unwrap();
     let before = allocations();
-    // The control path: the controller with its reference clock, then the safety layer.
+    // The control path: the sensors, the controller with its observer and reference clock,
+    // then the safety layer.
     for _ in 0..10_000 {
         let m = plant.measure().unwrap();
+        let m = chain.as_mut().map_or(m, |c| c.sense(&m));
         let (_, out) = ctl.step(&m, guard.safe_stop());
         plant.advance(&guard.apply(&m, Some(&out.tau)).0).unwrap();
     }
@@ -88,6 +91,30 @@ fn panda_control_path_does_not_allocate() {
         sc.controller.precision = precision;
         steps_without_allocating(sc, "panda");
     }
+}
+
+#[test]
+fn the_sensors_and_every_observer_do_not_allocate_in_either_precision() {
+    for observer in ["model", "kalman", "difference", "none"] {
+        for precision in ["f64", "f32"] {
+            let mut sc = scenario("paper", precision);
+            sc.sensors = Some(
+                toml::from_str(&format!(
+                    "encoder = \"smartabs\"\ndelay = 1\nobserver = \"{observer}\""
+                ))
+                .unwrap(),
+            );
+            steps_without_allocating(sc, "two_link with sensors");
+        }
+    }
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/panda-circle.toml");
+    let mut sc = Scenario::load(&path).unwrap();
+    sc.duration = 11.0;
+    sc.sensors = Some(
+        toml::from_str("encoder = \"aksim2\"\nvelocity = \"tachometer\"\ntask = \"model\"")
+            .unwrap(),
+    );
+    steps_without_allocating(sc, "panda with sensors");
 }
 
 #[test]

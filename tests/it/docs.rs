@@ -124,6 +124,7 @@ fn the_scenario_reference_lists_every_field_of_the_schema() {
         (vec!["noise"], vec![]),
         (vec!["realtime"], vec![]),
         (vec!["safety"], vec![]),
+        (vec!["sensors"], vec![]),
         (vec!["faults"], vec![]),
         (vec!["tracking"], vec![]),
         (vec!["estimator"], vec![]),

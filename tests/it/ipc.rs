@@ -515,6 +515,17 @@ fn the_panda_over_ipc_matches_the_offline_sim_to_the_bit() {
         head.contains("q7") && head.contains("x6") && head.contains("tau7"),
         "{head}"
     );
+    // With the sensors between plant and controller (encoders, a tachometer, a sample of
+    // delay) and the model-based observer in the controller process.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(
+        dir.path(),
+        "panda-circle.toml",
+        1.0,
+        "[realtime]\ndeadline = 1.0\n[sensors]\nencoder = \"smartabs\"\ndelay = 1\n\
+         velocity = \"tachometer\"\n",
+    );
+    run_matches_sim(dir.path(), &sc);
 }
 
 /// Runs the plant of `plant_sc` against the controller of `controller_sc` and asserts that the

@@ -15,4 +15,5 @@ mod laws;
 mod plots;
 mod replay;
 mod scenario_arms;
+mod sensors;
 mod sweep;

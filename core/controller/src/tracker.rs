@@ -5,8 +5,25 @@
 //! Configuration in [`Tracker`] (`&self`), everything that changes in [`TrackerState`]
 //! (`&mut`): the same tracker can step any number of runs.
 use crate::estimate::EstimateReport;
+use crate::observe::{JointReading, Observer, ObserverState};
 use crate::{Command, Controller, ControllerState, Reference, Resume, ResumeState, Trajectory};
-use armloop_shared::{Measurement, Real, SerialArm};
+use armloop_shared::{Measurement, Real, SVector, SerialArm};
+
+/// What the controller estimates instead of reading: with an observer it reads only the
+/// encoders' q (and, where `use_qd`, the velocity), and takes q, q̇, q̈ from the observer and,
+/// where `task_from_model`, X, Ẋ, Ẍ from its model at those estimates (FK, J q̂̇,
+/// J q̂̈ + J̇ q̂̇). Every later use of the measurement (the reference clock's blend, the law, the
+/// online estimators) sees the estimates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observing<T: Real> {
+    /// The observer.
+    pub observer: Observer<T>,
+    /// Whether the reading's q̇ is fed to it (a tachometer, or the plant's own; not a drive's
+    /// differences of the same encoders, which would count them twice).
+    pub use_qd: bool,
+    /// Whether X, Ẋ, Ẍ come from the model rather than from a task-space sensor's readings.
+    pub task_from_model: bool,
+}
 
 /// A controller, its reference and its clock's policy; `T` is the controller's scalar, the
 /// measurements come in f64.
@@ -17,6 +34,7 @@ pub struct Tracker<T: Real, A, const N: usize, const D: usize> {
     after: Option<(f64, Controller<T, A, N, D>)>,
     trajectory: Trajectory<T, D>,
     resume: Resume,
+    observing: Option<Observing<T>>,
 }
 
 /// What a [`Tracker`] changes as it steps.
@@ -30,6 +48,10 @@ pub struct TrackerState<T: Real, const N: usize, const D: usize> {
     pub last_reference: Option<Reference<T, D>>,
     /// The reference clock at which the last step sampled its reference.
     pub last_ref_tick: u64,
+    /// The observer's state.
+    pub observer: ObserverState<T, N>,
+    /// The last three commanded torques, the newest first: the observer's inputs.
+    pub commanded: [SVector<T, N>; 3],
 }
 
 impl<T: Real, const N: usize, const D: usize> Default for TrackerState<T, N, D> {
@@ -39,6 +61,8 @@ impl<T: Real, const N: usize, const D: usize> Default for TrackerState<T, N, D> 
             controller: ControllerState::new(),
             last_reference: None,
             last_ref_tick: 0,
+            observer: ObserverState::default(),
+            commanded: [SVector::zeros(); 3],
         }
     }
 }
@@ -63,7 +87,19 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracker<T, 
             after: None,
             trajectory,
             resume,
+            observing: None,
         }
+    }
+
+    /// With an observer: the controller estimates what it does not read.
+    pub fn observing(mut self, observing: Observing<T>) -> Self {
+        self.observing = Some(observing);
+        self
+    }
+
+    /// Its observer, if it has one.
+    pub fn observer(&self) -> Option<&Observing<T>> {
+        self.observing.as_ref()
     }
 
     /// From measurement time `at` (s) on, steps through `controller` instead.
@@ -87,7 +123,14 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracker<T, 
         m: &Measurement<f64, N, D>,
         safe_stop: bool,
     ) -> Command<T, N> {
-        let mc = m.cast::<T>();
+        let mut mc = m.cast::<T>();
+        let ctl = match &self.after {
+            Some((at, c)) if m.t >= *at => c,
+            _ => &self.controller,
+        };
+        if let Some(o) = &self.observing {
+            Self::observe(o, ctl.config(), s, &mut mc);
+        }
         s.last_ref_tick = s.clock.clock;
         let (r, paused) = self.resume.reference(
             &mut s.clock,
@@ -97,14 +140,48 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracker<T, 
             &mc.xdd,
             safe_stop,
         );
-        let ctl = match &self.after {
-            Some((at, c)) if m.t >= *at => c,
-            _ => &self.controller,
-        };
         let mut cmd = ctl.step(&mut s.controller, &mc, &r);
+        s.commanded = [cmd.tau, s.commanded[0], s.commanded[1]];
         cmd.flags.insert(paused);
         s.last_reference = Some(r);
         cmd
+    }
+
+    /// Replaces what `m` does not sense by the observer's estimates: q, q̇, q̈ from the
+    /// observer (its model inputs from the dynamics model the controller linearises with) and,
+    /// without a task-space sensor, X, Ẋ, Ẍ as the controller believes them: FK of its
+    /// kinematics model, Ĵ q̂̇ and Ĵ q̂̈ + Ĵ̇ q̂̇ (so an unknown tool stays unknown).
+    #[inline]
+    fn observe(
+        o: &Observing<T>,
+        config: &crate::ControllerConfig<T, A, N, D>,
+        s: &mut TrackerState<T, N, D>,
+        m: &mut Measurement<T, N, D>,
+    ) {
+        let model = &config.model;
+        let reading = JointReading {
+            q: m.q,
+            qd: o.use_qd.then_some(m.qd),
+        };
+        let commanded = s.commanded;
+        let e = o.observer.process(&mut s.observer, &reading, |q, qd, i| {
+            model
+                .forward_dynamics(q, qd, &commanded[i])
+                .unwrap_or_else(SVector::zeros)
+        });
+        m.q = e.q;
+        m.qd = e.qd;
+        m.qdd = e.qdd;
+        if o.task_from_model {
+            let terms = model.terms(&e.q, &e.qd);
+            let (j, jdot_qdot) = config.jacobian.estimate(&terms, &e.q, &e.qd);
+            m.x = match &config.jacobian {
+                crate::JacobianModel::Parametric(k) => k.forward_kinematics(&e.q),
+                _ => terms.x,
+            };
+            m.xd = j * e.qd;
+            m.xdd = j * e.qdd + jdot_qdot;
+        }
     }
 
     /// What its online estimator reported after the last step (None: it has none, or has

@@ -242,7 +242,6 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
 
     /// Runs the ticks from now, until done, the arm fails, the link fails or `stop()`.
     /// Allocation-free after tick 0 (counted, on the calling thread).
-    #[allow(clippy::too_many_lines)]
     pub fn run<L: PlantLink, C: Clock, A: Arm<N, D>>(
         &self,
         s: &mut PlantLoopState<N, D>,
@@ -251,6 +250,24 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
         arm: &mut A,
         log: &mut LogProducer<'_, TickLog<N, D>>,
         stop: &dyn Fn() -> bool,
+    ) -> PlantEnd<A::Error> {
+        self.run_sensed(s, link, clock, arm, log, stop, &mut |m| *m)
+    }
+
+    /// [`run`](Self::run), with `sense` between the arm's measurement and what is published
+    /// and what the safety layer sees: a simulated arm's sensors (`armloop_plant::SensorChain`).
+    /// The log keeps the arm's measurement. `sense` is called once per tick, in order, and must
+    /// not allocate.
+    #[allow(clippy::too_many_lines, clippy::too_many_arguments)]
+    pub fn run_sensed<L: PlantLink, C: Clock, A: Arm<N, D>>(
+        &self,
+        s: &mut PlantLoopState<N, D>,
+        link: &mut L,
+        clock: &mut C,
+        arm: &mut A,
+        log: &mut LogProducer<'_, TickLog<N, D>>,
+        stop: &dyn Fn() -> bool,
+        sense: &mut dyn FnMut(&Measurement<f64, N, D>) -> Measurement<f64, N, D>,
     ) -> PlantEnd<A::Error> {
         let cfg = &self.cfg;
         let period = cfg.period_ns;
@@ -280,12 +297,13 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
                     break;
                 }
             };
+            let sensed = sense(&meas);
             let safe_stop = s.safety.mode != Mode::Armed;
             let state_flags = if safe_stop { PlantState::SAFE_STOP } else { 0 };
             let sent = clock.now();
             let send_late = sent.saturating_sub(slot);
             st.send.record(send_late);
-            let mut state = PlantState::new(k, sent, cfg.arm_id, cfg.token, &meas, state_flags);
+            let mut state = PlantState::new(k, sent, cfg.arm_id, cfg.token, &sensed, state_flags);
             state.ref_tick = s.clock.clock;
             if let Err(e) = link.publish(&state) {
                 end = PlantEnd::Link(e);
@@ -294,9 +312,9 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
             let (reference, _) = cfg.resume.reference(
                 &mut s.clock,
                 &cfg.trajectory,
-                &meas.x,
-                &meas.xd,
-                &meas.xdd,
+                &sensed.x,
+                &sensed.xd,
+                &sensed.xdd,
                 safe_stop,
             );
 
@@ -360,9 +378,9 @@ impl<const N: usize, const D: usize> PlantLoop<N, D> {
             // held torque or the safe stop.
             let command = answer.and_then(|(c, _)| c.torque::<N>());
             let g = arm.gravity(&meas.q);
-            let out = cfg
-                .safety
-                .process(&mut s.safety, &meas.q, &meas.qd, &g, command.as_ref());
+            let out =
+                cfg.safety
+                    .process(&mut s.safety, &sensed.q, &sensed.qd, &g, command.as_ref());
             let flags = answer.map_or(0, |(c, _)| c.flags) | out.flags.bits();
 
             let t0 = clock.now();

@@ -262,6 +262,11 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
         csv::Writer::from_writer(armloop_io::out::create_new(&out.join("ticks.csv"))?);
     let every = sc.log_every.max(1);
     let mut arm = armloop_sim::scenario_plant(sc, arms)?;
+    let mut chain = armloop_sim::sensor_chain::<N, D>(sc)?;
+    let mut sense = |m: &armloop_shared::Measurement<f64, N, D>| match chain.as_mut() {
+        Some(c) => c.sense(m),
+        None => *m,
+    };
     let mut state = engine.state();
     let mut ring = LogRing::<TickLog<N, D>, RING>::new();
     let (mut tx, mut rx) = ring.split();
@@ -285,13 +290,14 @@ pub fn run_on<A: ArmModel<N, D>, L: PlantLink, const N: usize, const D: usize>(
             alloc_count::use_pool(true)?;
             let switches_before = rt::context_switches();
             let t0 = now_ns();
-            let end = engine.run(
+            let end = engine.run_sensed(
                 &mut state,
                 link,
                 &mut Monotonic,
                 &mut arm,
                 &mut tx,
                 &rt::stop_requested,
+                &mut sense,
             );
             let wall = now_ns() - t0;
             let switches =

@@ -390,6 +390,7 @@ pub fn check(sc: &Scenario) -> Result<(), ScenarioError> {
             }
             safety(sc, &arms)?;
             resume(sc)?;
+            sc.observing::<T, N>()?;
             if sc.arm.kind == ArmKind::TwoLink {
                 // The workspace analytically; then the same walk as any arm, for the joint
                 // limits and speeds.
@@ -618,11 +619,14 @@ pub fn tracker<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     sc: &Scenario,
     arms: &Arms<A, N, D>,
 ) -> Result<Tracker<T, A::Cast<T>, N, D>, ScenarioError> {
-    let t = Tracker::new(
+    let mut t = Tracker::new(
         controller::<T, A, N, D>(sc, arms)?,
         trajectory(sc),
         resume(sc)?,
     );
+    if let Some(o) = sc.observing::<T, N>()? {
+        t = t.observing(o);
+    }
     Ok(match sc.after_change() {
         Some((at, after)) => t.then(at, controller::<T, A, N, D>(&after, arms)?),
         None => t,
@@ -745,6 +749,11 @@ pub fn field_path(f: Field) -> &'static str {
         Field::ReflexForgetting => "safety.reflex",
         Field::ReflexTicks => "safety.reflex_ticks",
         Field::ReflexFloor => "safety.reflex",
+        Field::ObserverDt => "rates.control_hz",
+        Field::ObserverDelay => "sensors.delay",
+        Field::ObserverNoise => "sensors.counts",
+        Field::ObserverJerk => "sensors.observer_jerk",
+        Field::ObserverCutoff => "sensors.observer_cutoff_hz",
         // A field the core adds before this mapping knows it: its own name.
         _ => f.name(),
     }

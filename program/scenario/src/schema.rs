@@ -92,6 +92,10 @@ pub struct Scenario {
     /// The plant: armloop's own simulator (default) or MuJoCo.
     #[serde(default)]
     pub plant: crate::plant::PlantSpec,
+    /// The arm's joint sensors and the controller's observer (absent: the controller reads
+    /// the plant's measurement whole).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<crate::sensors::SensorsSpec>,
     /// The URDF arm, read when the scenario is loaded (`arm.kind = "urdf"`).
     #[serde(skip)]
     pub urdf: Option<armloop_urdf::UrdfArm>,

@@ -93,6 +93,9 @@ fn typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     each: &mut dyn FnMut(&ReplayTick) -> Result<(), ReplayError>,
 ) -> Result<u64, ReplayError> {
     let mut ctl = tracking::<T, A, N, D>(sc, arms)?;
+    // The sensors again, on every logged state: the log keeps the plant's, and the chain is
+    // deterministic, so this is what the controller saw.
+    let mut chain = crate::sensor_chain::<N, D>(sc)?;
     let mut count = 0;
     for row in feed.rows {
         let row = row?;
@@ -104,6 +107,13 @@ fn typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             });
         }
         count += 1;
+        let (joint, task) = ([&row.q, &row.qd, &row.qdd], [&row.x, &row.xd, &row.xdd]);
+        let m = Measurement::<f64, N, D>::from_parts(
+            row.t,
+            |i| SVector::from_column_slice(joint[i]),
+            |i| SVector::from_column_slice(task[i]),
+        );
+        let m = chain.as_mut().map_or(m, |c| c.sense(&m));
         if (feed.unstepped)(row.k) {
             each(&ReplayTick {
                 row: &row,
@@ -111,12 +121,6 @@ fn typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             })?;
             continue;
         }
-        let (joint, task) = ([&row.q, &row.qd, &row.qdd], [&row.x, &row.xd, &row.xdd]);
-        let m = Measurement::<f64, N, D>::from_parts(
-            row.t,
-            |i| SVector::from_column_slice(joint[i]),
-            |i| SVector::from_column_slice(task[i]),
-        );
         ctl.set_clock(row.ref_tick);
         let (cmd, _) = ctl.step(&m, row.safe_stop_in);
         // A step always sets the reference it tracked.

@@ -5,7 +5,7 @@ use armloop_controller::{
     Command, Controller, ControllerState, Flags, Reference, ResumeState, Tracker, TrackerState,
 };
 use armloop_log::{EstimateRow, Log, Row, SafetyReport};
-use armloop_plant::{run_each, Plant, Status, TickOutput};
+use armloop_plant::{run_each, Plant, SensorChain, Status, TickOutput};
 use armloop_scenario::build::{self, ArmModel, Arms, Visit, VisitTyped};
 use armloop_scenario::{FaultSpec, Scenario, ScenarioError};
 use armloop_shared::{Measurement, Real, ReplayInput, SVector, SerialArm};
@@ -166,6 +166,20 @@ pub fn guard<A: ArmModel<N, D>, const N: usize, const D: usize>(
     Ok(Guard::new(arms.plant, build::safety(sc, arms)?))
 }
 
+/// The scenario's sensor chain (`[sensors]`; None without it): between the plant's
+/// measurement and what the controller and the safety layer see.
+pub fn sensor_chain<const N: usize, const D: usize>(
+    sc: &Scenario,
+) -> Result<Option<SensorChain<N, D>>, ScenarioError> {
+    let Some(cfg) = sc.sensor_chain::<N>()? else {
+        return Ok(None);
+    };
+    SensorChain::new(cfg).map(Some).map_err(|e| ScenarioError {
+        field: format!("sensors.{}", e.field),
+        message: e.reason.to_string(),
+    })
+}
+
 /// The built-in plant for `sc`, at rest at its start point (whatever its `plant.kind`:
 /// [`crate::scenario_plant`] is the scenario's own).
 pub fn plant<A: ArmModel<N, D>, const N: usize, const D: usize>(
@@ -183,6 +197,7 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     let mut p = crate::scenario_plant(sc, arms)?;
     let mut c = tracking::<T, A, N, D>(sc, arms)?;
     let mut guard = guard(sc, arms)?;
+    let mut chain = sensor_chain::<N, D>(sc)?;
     let faults = &sc.faults;
     let huge = guard.limits().torque * 10.0;
     let mut reference = SVector::<f64, D>::zeros();
@@ -192,6 +207,10 @@ fn run_typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         &mut p,
         sc.ticks(),
         |m, g| {
+            // What the sensors make of the plant's state: what the controller and the safety
+            // layer see (the log keeps the plant's).
+            let sensed = chain.as_mut().map_or(*m, |c| c.sense(m));
+            let m = &sensed;
             // An outage: no state reaches the controller, no command the plant.
             if FaultSpec::active(&faults.outage, m.t) {
                 estimate.set(None);

@@ -20,7 +20,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The metric columns of `results.csv`, after the parameters.
-pub const METRICS: [&str; 8] = [
+pub const METRICS: [&str; 9] = [
     "status",
     "diverged_at",
     "overshoot",
@@ -28,6 +28,7 @@ pub const METRICS: [&str; 8] = [
     "settling_time",
     "rms_last_second",
     "max_abs_tau",
+    "tau_noise",
     "simulated_s",
 ];
 
@@ -36,7 +37,7 @@ pub const STATUSES: [&str; 4] = ["ok", "diverged", "safe stop", "off track"];
 
 /// The metric columns with what their cells hold: what a row read back (a resume, a merge)
 /// is checked against.
-pub const SCHEMA: [Metric; 8] = [
+pub const SCHEMA: [Metric; 9] = [
     Metric {
         name: "status",
         cell: Cell::OneOf(&STATUSES),
@@ -66,6 +67,10 @@ pub const SCHEMA: [Metric; 8] = [
         cell: Cell::Number,
     },
     Metric {
+        name: "tau_noise",
+        cell: Cell::Number,
+    },
+    Metric {
         name: "simulated_s",
         cell: Cell::Number,
     },
@@ -88,6 +93,8 @@ pub struct PointResult {
     pub rms_last_second: f64,
     /// Largest |τ| over the joints, N·m.
     pub max_abs_tau: f64,
+    /// RMS of the torque's change per tick over the last second, N·m.
+    pub tau_noise: f64,
     /// Simulated time run, s.
     pub simulated_s: f64,
 }
@@ -104,6 +111,7 @@ impl PointResult {
             o(self.settling_time),
             self.rms_last_second.to_string(),
             self.max_abs_tau.to_string(),
+            self.tau_noise.to_string(),
             self.simulated_s.to_string(),
         ]
     }
@@ -156,6 +164,7 @@ pub fn run_point_until(
         settling_time: sum.norm.settling_time,
         rms_last_second: sum.norm.rms_last_second,
         max_abs_tau: sum.max_abs_tau.iter().cloned().fold(0.0, f64::max),
+        tau_noise: sum.tau_noise,
         simulated_s: sum.duration,
     }))
 }
@@ -484,6 +493,7 @@ mod tests {
             settling_time: Some(0.5),
             rms_last_second: 1e-5,
             max_abs_tau: 3.0,
+            tau_noise: 0.1,
             simulated_s: 1.0,
         };
         for status in STATUSES {

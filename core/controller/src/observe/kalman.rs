@@ -149,11 +149,12 @@ impl<T: Real> JointKalman<T> {
     }
 
     fn start<const N: usize>(&self, s: &mut KalmanState<T, N>, reading: &JointReading<T, N>) {
-        // Velocity and acceleration unknown: a prior wide enough for any arm (1 rad/s, 10
-        // rad/s²), which the first samples narrow.
+        // Velocity and acceleration unknown, the arm taken to start near rest: 0.1 rad/s and
+        // 1 rad/s² of prior spread. A wider prior lets the first samples' quantisation through
+        // as accelerations of tens of rad/s², which a law feeding q̈ back turns into torque.
         let (pv, pa) = match &reading.qd {
-            Some(_) => (self.r_qd, T::lit(100.0)),
-            None => (T::one(), T::lit(100.0)),
+            Some(_) => (self.r_qd, T::one()),
+            None => (T::lit(0.01), T::one()),
         };
         for i in 0..N {
             let v = reading.qd.as_ref().map_or(T::zero(), |qd| qd[i]);

@@ -1,0 +1,280 @@
+//! The arm's joint sensors (`[sensors]`) and the controller's observer: what the controller
+//! reads of the plant's state, and what it estimates instead.
+//!
+//! Without `[sensors]` the controller reads everything the plant measures (q, q̇, q̈, X, Ẋ,
+//! Ẍ, with `[noise]`), as before. With it, the plant's readings pass through
+//! [`armloop_plant::SensorChain`] (encoders, the drive's velocity, a delay) and the controller
+//! reads only q (and q̇ from a tachometer), estimating q̇, q̈ with its observer and, with
+//! `task = "model"`, X, Ẋ, Ẍ through its model.
+use crate::schema::{err, Many, Scenario, ScenarioError};
+use armloop_controller::observe::{Observer, ObserverConfig, ObserverKind};
+use armloop_controller::Observing;
+use armloop_plant::{SensorChainConfig, Velocity};
+use armloop_shared::Real;
+use serde::{Deserialize, Serialize};
+
+/// An encoder from a data sheet, by the name of its part.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum EncoderPreset {
+    /// ams AS5047P, a 14-bit magnetic rotary position sensor: 16 384 counts per revolution.
+    As5047p,
+    /// Tamagawa SmartAbs (TS5700N8501), a 17-bit absolute encoder: 131 072.
+    Smartabs,
+    /// RLS AksIM-2, an absolute encoder of up to 20 bits: 1 048 576.
+    Aksim2,
+}
+
+impl EncoderPreset {
+    /// Counts per revolution.
+    pub fn counts(self) -> f64 {
+        match self {
+            Self::As5047p => 16_384.0,
+            Self::Smartabs => 131_072.0,
+            Self::Aksim2 => 1_048_576.0,
+        }
+    }
+}
+
+/// How the controller is given q̇.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum VelocityKind {
+    /// The drive's: encoder differences through a low-pass (`velocity_cutoff_hz`).
+    #[default]
+    Drive,
+    /// A tachometer: the plant's q̇ plus white noise (`velocity_noise`).
+    Tachometer,
+    /// The plant's own.
+    Exact,
+}
+
+/// Where X, Ẋ, Ẍ come from.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TaskSensing {
+    /// A task-space tracker reads them (as without `[sensors]`, with `[noise]`; late by the delay).
+    #[default]
+    Tracker,
+    /// None: the controller takes them from its model at its joint estimates.
+    Model,
+}
+
+/// Which observer.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ObserverChoice {
+    /// Differences through a low-pass.
+    Difference,
+    /// The kinematic Kalman filter.
+    Kalman,
+    /// The Kalman filter with the model's acceleration of the commanded torque as input: the
+    /// default, because its q̂̈ does not lag (docs/sensors.md).
+    #[default]
+    Model,
+    /// None: the controller reads the chain's readings as they are, q̈ and X, Ẋ, Ẍ included
+    /// (the plant's, late by the delay): for studying delay alone.
+    None,
+}
+
+/// `[sensors]`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorsSpec {
+    /// An encoder by its part (`as5047p`, `smartabs`, `aksim2`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub encoder: Option<EncoderPreset>,
+    /// Encoder counts per revolution, one for every joint or one each (over `encoder`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub counts: Option<Many>,
+    /// Samples every reading is late by: 0, 1 or 2.
+    pub delay: u8,
+    /// q̇: `drive` (default), `tachometer` or `exact`.
+    pub velocity: VelocityKind,
+    /// The drive's low-pass cut-off, Hz (default 100).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_cutoff_hz: Option<f64>,
+    /// The tachometer's noise, rad/s (default 1e-3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_noise: Option<f64>,
+    /// X, Ẋ, Ẍ: `tracker` (default) or `model`.
+    pub task: TaskSensing,
+    /// `model` (default), `kalman`, `difference` or `none`.
+    pub observer: ObserverChoice,
+    /// The observer's white jerk, rad/s³/√Hz (default 10; 3 for `model`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observer_jerk: Option<f64>,
+    /// The differences' low-pass cut-off, Hz (default 50).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub observer_cutoff_hz: Option<f64>,
+    /// The seed of the tachometer's noise (default: `noise.seed`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+}
+
+impl SensorsSpec {
+    /// Counts per revolution per joint (None: exact q).
+    fn counts(&self, n: usize) -> Result<Option<Vec<f64>>, ScenarioError> {
+        match (&self.counts, self.encoder) {
+            (Some(c), _) => c.values("sensors.counts", n).map(Some),
+            (None, Some(e)) => Ok(Some(vec![e.counts(); n])),
+            (None, None) => Ok(None),
+        }
+    }
+}
+
+impl Scenario {
+    /// The plant's sensor chain for `N` joints (None without `[sensors]`), every value checked
+    /// and a bad one named by its field.
+    pub fn sensor_chain<const N: usize>(
+        &self,
+    ) -> Result<Option<SensorChainConfig<N>>, ScenarioError> {
+        let Some(s) = &self.sensors else {
+            return Ok(None);
+        };
+        let counts = s.counts(N)?;
+        if let Some(c) = &counts {
+            if !c
+                .iter()
+                .all(|c| (16.0..=4_294_967_296.0).contains(c) && c.fract() == 0.0)
+            {
+                return Err(err(
+                    "sensors.counts",
+                    format!("must be whole numbers from 16 to 2^32 per revolution, got {c:?}"),
+                ));
+            }
+        }
+        if s.delay > 2 {
+            return Err(err(
+                "sensors.delay",
+                format!("must be 0, 1 or 2 samples, got {}", s.delay),
+            ));
+        }
+        let nyquist = 0.5 / self.dt();
+        let velocity = match s.velocity {
+            VelocityKind::Exact => Velocity::Exact,
+            VelocityKind::Drive => {
+                let f = s.velocity_cutoff_hz.unwrap_or(100.0);
+                if !(f > 0.0 && f < nyquist) {
+                    return Err(err(
+                        "sensors.velocity_cutoff_hz",
+                        format!(
+                            "must be > 0 and below the Nyquist frequency {nyquist} Hz, got {f}"
+                        ),
+                    ));
+                }
+                Velocity::Drive { cutoff_hz: f }
+            }
+            VelocityKind::Tachometer => {
+                let noise = s.velocity_noise.unwrap_or(1e-3);
+                if !(noise.is_finite() && noise >= 0.0) {
+                    return Err(err(
+                        "sensors.velocity_noise",
+                        format!("must be finite and >= 0, got {noise}"),
+                    ));
+                }
+                Velocity::Tachometer { noise }
+            }
+        };
+        for (field, set, wanted) in [
+            (
+                "sensors.velocity_cutoff_hz",
+                s.velocity_cutoff_hz.is_some(),
+                VelocityKind::Drive,
+            ),
+            (
+                "sensors.velocity_noise",
+                s.velocity_noise.is_some(),
+                VelocityKind::Tachometer,
+            ),
+        ] {
+            if set && s.velocity != wanted {
+                return Err(err(
+                    field,
+                    format!(
+                        "only with velocity = \"{}\"",
+                        match wanted {
+                            VelocityKind::Drive => "drive",
+                            _ => "tachometer",
+                        }
+                    ),
+                ));
+            }
+        }
+        let mut fixed = [0.0; N];
+        let counts = counts.map(|c| {
+            fixed.copy_from_slice(&c);
+            fixed
+        });
+        let cfg = SensorChainConfig {
+            counts,
+            velocity,
+            delay: s.delay,
+            dt: self.dt(),
+            seed: s.seed.unwrap_or(self.noise.seed),
+        };
+        // The chain's own checks, for anything the above did not name.
+        armloop_plant::SensorChain::<N, 1>::new(cfg)
+            .map_err(|e| err(&format!("sensors.{}", e.field), e.reason.to_string()))?;
+        Ok(Some(cfg))
+    }
+
+    /// The controller's observer in precision `T` for `N` joints (None without `[sensors]`).
+    pub fn observing<T: Real, const N: usize>(
+        &self,
+    ) -> Result<Option<Observing<T>>, ScenarioError> {
+        let Some(s) = &self.sensors else {
+            return Ok(None);
+        };
+        let Some(chain) = self.sensor_chain::<N>()? else {
+            return Ok(None);
+        };
+        // An encoder's reading is off by at most half a count: σ = step / √12. Exact q still
+        // has [noise].q, and a floor keeps the filter's gain finite.
+        let step = chain
+            .step()
+            .map_or(0.0, |s| s.iter().fold(0.0, |a: f64, b| a.max(*b)));
+        let q_noise = (step * step / 12.0 + self.noise.q * self.noise.q)
+            .sqrt()
+            .max(1e-9);
+        let qd_noise = match chain.velocity {
+            Velocity::Tachometer { noise } => noise,
+            _ => self.noise.qd,
+        }
+        .max(1e-9);
+        let kind = match s.observer {
+            ObserverChoice::Difference => ObserverKind::Difference,
+            ObserverChoice::Kalman => ObserverKind::Kalman,
+            ObserverChoice::Model => ObserverKind::Model,
+            ObserverChoice::None => {
+                if s.task == TaskSensing::Model {
+                    return Err(err(
+                        "sensors.task",
+                        "\"model\" needs an observer: without one there are no estimates to take X from",
+                    ));
+                }
+                return Ok(None);
+            }
+        };
+        let jerk = s.observer_jerk.unwrap_or(if kind == ObserverKind::Model {
+            3.0
+        } else {
+            10.0
+        });
+        let observer = Observer::try_new(ObserverConfig {
+            kind,
+            dt: T::lit(self.dt()),
+            delay: s.delay,
+            q_noise: T::lit(q_noise),
+            qd_noise: T::lit(qd_noise),
+            jerk: T::lit(jerk),
+            cutoff_hz: T::lit(s.observer_cutoff_hz.unwrap_or(50.0)),
+        })
+        .map_err(|e| crate::build::config_error(e, self.controller.precision))?;
+        Ok(Some(Observing {
+            observer,
+            use_qd: !matches!(chain.velocity, Velocity::Drive { .. }),
+            task_from_model: s.task == TaskSensing::Model,
+        }))
+    }
+}

@@ -1,0 +1,190 @@
+//! `[sensors]` end to end: bad values get one line naming the field and exit 2; a run with
+//! encoders, a delay and an observer replays to the bit; the controller does not read what
+//! the sensors do not give; without a task-space sensor an unknown tool stays unknown.
+use crate::common::{armloop, shipped};
+use armloop_scenario::build::{dispatch_typed, ArmModel, Arms, VisitTyped};
+use armloop_scenario::Scenario;
+use std::path::Path;
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn bad_sensor_values_get_one_line_naming_the_field_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    for (sensors, field) in [
+        ("counts = 8", "sensors.counts"),
+        ("counts = [131072.0, 16384.5]", "sensors.counts"),
+        ("counts = [131072.0]", "sensors.counts"),
+        ("delay = 3", "sensors.delay"),
+        ("velocity_cutoff_hz = 600.0", "sensors.velocity_cutoff_hz"),
+        (
+            "velocity = \"tachometer\"\nvelocity_noise = -1.0",
+            "sensors.velocity_noise",
+        ),
+        ("velocity_noise = 1e-3", "sensors.velocity_noise"),
+        ("observer = \"none\"\ntask = \"model\"", "sensors.task"),
+        ("observer_jerk = 0.0", "sensors.observer_jerk"),
+        (
+            "observer = \"difference\"\nobserver_cutoff_hz = 900.0",
+            "sensors.observer_cutoff_hz",
+        ),
+        ("encoder = \"nope\"", "sensors.encoder"),
+        ("kounts = 4096", "sensors.kounts"),
+    ] {
+        let sc = shipped(
+            dir.path(),
+            "default.toml",
+            0.1,
+            &format!("[sensors]\n{sensors}\n"),
+        );
+        let out = dir.path().join("o");
+        let (code, stdout, err) =
+            armloop(&["sim", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{sensors}: {stdout}{err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{sensors}: {err}");
+        assert!(lines[0].contains(field), "{sensors}: {err}");
+    }
+}
+
+#[test]
+fn a_run_with_encoders_a_delay_and_each_observer_replays_to_the_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, sensors) in [
+        (
+            "default.toml",
+            "encoder = \"smartabs\"\ndelay = 1\nobserver = \"model\"",
+        ),
+        (
+            "default.toml",
+            "encoder = \"as5047p\"\nvelocity = \"tachometer\"\nobserver = \"kalman\"",
+        ),
+        (
+            "panda-tool.toml",
+            "encoder = \"aksim2\"\ndelay = 2\nobserver = \"difference\"\ntask = \"model\"",
+        ),
+        (
+            "ur5-tool.toml",
+            "counts = 131072\nvelocity = \"exact\"\nobserver = \"none\"\ndelay = 2",
+        ),
+    ] {
+        let d = dir.path().join(name).join(sensors.len().to_string());
+        std::fs::create_dir_all(&d).unwrap();
+        let sc = shipped(&d, name, 1.0, &format!("[sensors]\n{sensors}\n"));
+        let src = d.join("sim");
+        let (code, _, err) =
+            armloop(&["sim", sc.to_str().unwrap(), "--out", src.to_str().unwrap()]);
+        assert!(code == 0 || code == 1, "{name} {sensors}: {err}");
+        let out = d.join("replay");
+        let (code, stdout, err) = armloop(&[
+            "replay",
+            src.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{name} {sensors}: {stdout}{err}");
+        let r = json(&out.join("replay.json"));
+        assert_eq!(r["identical"], true, "{name} {sensors}: {r}");
+        assert_eq!(r["compared"], 1000, "{name} {sensors}: {r}");
+    }
+}
+
+/// What to change in a measurement.
+#[derive(Clone, Copy)]
+enum Bump {
+    /// q̈₃ and Ẍ₁.
+    Accelerations,
+    /// q̈₃ alone.
+    JointAcceleration,
+    /// X₁ and Ẋ₁.
+    Task,
+}
+
+/// Steps the scenario's tracker 50 ticks on its plant, then on one measurement and on the same
+/// with a field changed, from the same state: whether the commands differ.
+struct Reads(Bump);
+
+impl VisitTyped for Reads {
+    type Out = bool;
+    fn visit<T: armloop_shared::Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> bool {
+        use armloop_rt::plant_loop::Arm;
+        let mut p = armloop_sim::scenario_plant(sc, &arms).unwrap();
+        let mut c = armloop_sim::tracking::<T, A, N, D>(sc, &arms).unwrap();
+        let mut chain = armloop_sim::sensor_chain::<N, D>(sc).unwrap();
+        for _ in 0..50 {
+            let m = p.measure().unwrap();
+            let s = chain.as_mut().map_or(m, |c| c.sense(&m));
+            let (_, out) = c.step(&s, false);
+            p.advance(&out.tau).unwrap();
+        }
+        let m = p.measure().unwrap();
+        let s = chain.as_mut().map_or(m, |c| c.sense(&m));
+        let mut changed = s;
+        match self.0 {
+            Bump::Accelerations => {
+                changed.qdd[2] += 1.0;
+                changed.xdd[0] += 1.0;
+            }
+            Bump::JointAcceleration => changed.qdd[2] += 1.0,
+            Bump::Task => {
+                changed.x[0] += 0.01;
+                changed.xd[0] += 0.1;
+            }
+        }
+        let mut again = armloop_sim::Tracking::new(c.tracker);
+        again.state = c.state;
+        let (a, _) = c.step(&s, false);
+        let (b, _) = again.step(&changed, false);
+        a.tau != b.tau
+    }
+}
+
+fn panda_tool(sensors: &str) -> Scenario {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(dir.path(), "panda-tool.toml", 1.0, sensors);
+    Scenario::load(&sc).unwrap()
+}
+
+#[test]
+fn the_controller_does_not_read_what_the_sensors_do_not_give() {
+    let reads = |sc: &Scenario, b| dispatch_typed(sc, Reads(b)).unwrap();
+    // Without [sensors] it reads them all; with encoders only, neither q̈ nor the task space.
+    let plain = panda_tool("");
+    assert!(reads(&plain, Bump::Accelerations));
+    assert!(reads(&plain, Bump::Task));
+    let encoders = panda_tool("[sensors]\nencoder = \"smartabs\"\ntask = \"model\"\n");
+    assert!(!reads(&encoders, Bump::Accelerations));
+    assert!(!reads(&encoders, Bump::Task));
+    // With a tracker it reads X, Ẋ and Ẍ, but never q̈.
+    let tracker = panda_tool("[sensors]\nencoder = \"smartabs\"\n");
+    assert!(reads(&tracker, Bump::Task));
+    assert!(reads(&tracker, Bump::Accelerations));
+    assert!(!reads(&tracker, Bump::JointAcceleration));
+}
+
+#[test]
+fn without_a_task_space_sensor_an_unknown_tool_stays_unknown() {
+    // panda-tool: a tool the controller's model lacks. A tracker sees the tool's tip; the
+    // encoders and the model see the flange, so the paper law tracks the wrong point.
+    let dir = tempfile::tempdir().unwrap();
+    let rms = |sensors: &str| {
+        let sc = shipped(dir.path(), "panda-tool.toml", 3.0, sensors);
+        let out = dir.path().join("o");
+        let (code, _, err) =
+            armloop(&["sim", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(code == 0 || code == 1, "{err}");
+        json(&out.join("summary.json"))["norm"]["rms_last_second"]
+            .as_f64()
+            .unwrap()
+    };
+    let tracker = rms("[sensors]\nencoder = \"smartabs\"\n");
+    let model = rms("[sensors]\nencoder = \"smartabs\"\ntask = \"model\"\n");
+    assert!(tracker < 1e-3, "{tracker}");
+    assert!(model > 0.05, "{model}");
+}
