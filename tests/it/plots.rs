@@ -349,9 +349,9 @@ fn map_rows(grid: &Grid, rms: &[f64]) -> Vec<(usize, Vec<String>)> {
         .map(|i| {
             let mut c: Vec<String> = grid.point(i).iter().map(|v| v.to_string()).collect();
             // status, diverged_at, overshoot, overshoot_time, settling_time, rms_last_second,
-            // max_abs_tau, simulated_s
+            // max_abs_tau, tau_noise, simulated_s
             let rms = rms[i].to_string();
-            for m in ["ok", "", "0", "", "", rms.as_str(), "1", "1"] {
+            for m in ["ok", "", "0", "", "", rms.as_str(), "1", "0", "1"] {
                 c.push(m.to_string());
             }
             (i, c)

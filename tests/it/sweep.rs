@@ -284,7 +284,7 @@ fn bad_grids_get_one_line_and_exit_code_2() {
 
 /// The header of [`small`]'s results.csv, for the column indices below.
 const HEADER: &str = "index,jacobian_error.k,controller.relaxation,status,diverged_at,overshoot,\
-                      overshoot_time,settling_time,rms_last_second,max_abs_tau,simulated_s";
+                      overshoot_time,settling_time,rms_last_second,max_abs_tau,tau_noise,simulated_s";
 
 /// A finished 2 × 2 sweep in `dir/name`: 4 rows, lines 2–5 of results.csv, put in index
 /// order (line n holds point n − 2; the sweep writes them as they finish).
@@ -397,8 +397,8 @@ fn merge_refuses_a_row_with_another_field_count_than_the_header() {
         }
         std::fs::write(&path, lines.join("\n") + "\n").unwrap();
         let (code, err) = merge_cli(&d, &dir.path().join(format!("m{i}")));
-        let n = if *extra { "12 fields" } else { "10 fields" };
-        assert_refused(code, &err, 3, &[n, "the header has 11"]);
+        let n = if *extra { "13 fields" } else { "11 fields" };
+        assert_refused(code, &err, 3, &[n, "the header has 12"]);
     }
 }
 
@@ -582,7 +582,7 @@ fn a_sigterm_stops_a_sweep_inside_a_point_and_keeps_only_the_rows_that_finished(
     assert!(text.ends_with('\n'), "{text}");
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "the header and point 0 only: {text}");
-    assert!(lines.iter().all(|l| l.split(',').count() == 10), "{text}");
+    assert!(lines.iter().all(|l| l.split(',').count() == 11), "{text}");
     assert!(lines[1].starts_with("0,0.2,"), "{text}");
     // It stopped by itself, writing what finished.
     let summary = json(&out.join("summary.json"));

@@ -43,6 +43,10 @@ pub struct Summary {
     pub orientation: Option<AxisSummary>,
     /// Largest |τ| per joint, N·m.
     pub max_abs_tau: Vec<f64>,
+    /// Torque noise: the RMS over the joints of the applied torque's change per tick, over
+    /// the last second, N·m (what the motors feel of sensor noise and of a ringing loop).
+    #[serde(default)]
+    pub tau_noise: f64,
     /// Ticks with each controller and safety flag.
     pub flagged_ticks: FlagCounts,
     /// The first safe stop, if there was one: when, why and how far the arm went after it.
@@ -270,6 +274,9 @@ pub struct Summarizer {
     started: Option<Started>,
     last_t: f64,
     max_abs_tau: Vec<f64>,
+    /// The last row's τ, and (t, Σ Δτ²) of each row over the last second.
+    last_tau: Option<Vec<f64>>,
+    tau_steps: VecDeque<(f64, f64)>,
     flags: FlagCounts,
     stop: Option<StopAcc>,
     moved_from_start: f64,
@@ -304,6 +311,8 @@ impl Summarizer {
             started: None,
             last_t: 0.0,
             max_abs_tau: vec![0.0; n],
+            last_tau: None,
+            tau_steps: VecDeque::new(),
             flags: FlagCounts::default(),
             stop: None,
             moved_from_start: 0.0,
@@ -368,6 +377,22 @@ impl Summarizer {
         for (m, tau) in self.max_abs_tau.iter_mut().zip(r.tau.iter()) {
             *m = m.max(tau.abs());
         }
+        if let Some(last) = &self.last_tau {
+            let sq = last
+                .iter()
+                .zip(&r.tau)
+                .map(|(a, b)| (b - a) * (b - a))
+                .sum::<f64>();
+            self.tau_steps.push_back((r.t, sq));
+            while self
+                .tau_steps
+                .front()
+                .is_some_and(|(t, _)| *t < r.t - 1.0 + 1e-9)
+            {
+                self.tau_steps.pop_front();
+            }
+        }
+        self.last_tau = Some(r.tau.clone());
         let has = |f: Flags| Flags(r.flags).contains(f);
         let flags = &mut self.flags;
         flags.singular += u64::from(has(Flags::SINGULAR));
@@ -482,6 +507,9 @@ impl Summarizer {
             norm,
             orientation,
             max_abs_tau: self.max_abs_tau.clone(),
+            tau_noise: (self.tau_steps.iter().map(|(_, sq)| sq).sum::<f64>()
+                / (self.tau_steps.len() * self.n).max(1) as f64)
+                .sqrt(),
             flagged_ticks: self.flags,
             safe_stop,
             safety,
