@@ -93,7 +93,11 @@ fn non_finite_and_over_limit_commands_are_rejected_and_the_last_torque_held() {
 
 #[test]
 fn every_step_stays_within_the_rate_limit_and_the_torque_within_its_limit() {
-    let s = layer();
+    // Without the reflex, which would take this full-torque 50 Hz square wave for a ringing
+    // loop (its increments flip sign every 10 samples) and stop the arm.
+    let mut c = SafetyConfig::new(limits(), 1e-3, V2::new(20.0, 10.0));
+    c.reflex = None;
+    let s = Safety::try_new(c).unwrap();
     let mut st = SafetyState::new();
     let mut last = s.process(&mut st, &Z, &Z, &Z, Some(&Z)).tau;
     // A square wave of ±limit: every step wants 200 / 100 N·m and gets 10 / 5.
@@ -238,6 +242,43 @@ fn the_reflex_trips_on_a_diverging_loop_and_not_on_a_stable_one() {
         .map(|k| V2::new(0.01 * k as f64, 40.0 * (k as f64 * 0.01).sin()))
         .collect();
     assert_eq!(trips(&smooth), None);
+}
+
+/// The commands of the paper law's acceleration loop with its fed-back accelerations `delay`
+/// samples late: c_k = (1 − g) c_{k−1−d} (from a unit start), clipped, with noise; their
+/// ringing is at a quarter (d = 1) or a sixth and half (d = 2) of the rate.
+fn delayed_loop_commands(g: f64, delay: usize, ticks: usize, noise: f64) -> Vec<V2> {
+    let mut c = vec![1.0; delay + 1];
+    let mut seed = 777u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for k in delay + 1..ticks {
+        let next = ((1.0 - g) * c[k - 1 - delay] + 0.01 * rnd()).clamp(-5.0, 5.0);
+        c.push(next);
+    }
+    c.iter()
+        .map(|e| V2::new(10.0 * e + noise * rnd(), -5.0 * e + noise * rnd()))
+        .collect()
+}
+
+#[test]
+fn the_reflex_trips_on_a_loop_ringing_through_a_delay_and_not_on_a_stable_one() {
+    for delay in [1, 2] {
+        let at = trips(&delayed_loop_commands(2.5, delay, 400, 0.0))
+            .unwrap_or_else(|| panic!("no trip at g = 2.5, delay {delay}"));
+        assert!(at < 60, "delay {delay}: tripped only at sample {at}");
+        for g in [0.1, 0.5, 1.0, 1.5] {
+            assert_eq!(
+                trips(&delayed_loop_commands(g, delay, 5000, 2.0)),
+                None,
+                "g = {g}, delay {delay}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -23,6 +23,14 @@
 //! limit a sample) keeps the reflex for violent oscillation: a diverging loop passes it within
 //! a few samples, measurement noise on a healthy loop stays under it (tested with white noise
 //! of 2–3 % of the limit over 10⁵ samples).
+//!
+//! The same estimate at lags 2 and 3 (Δτₖ·Δτₖ₋₂, Δτₖ·Δτₖ₋₃, [`LAGS`]) catches a loop whose
+//! fed-back accelerations arrive 1 or 2 samples late: its unstable roots of z^{d+1} = 1 − g
+//! ring at a quarter or a sixth of the rate, whose lag-1 correlation is about 0. ρ̂ is the
+//! largest over the lags (a growth per 1, 2 or 3 samples).
+//! For white noise the correlations of the increments at lags ≥ 2 are 0 on average, so they
+//! add no false trips there; a smooth motion keeps them negative (docs/sensors.md has the
+//! sweep that found the gap).
 use crate::{ConfigError, Field};
 use armloop_shared::{Real, SVector};
 
@@ -51,16 +59,26 @@ impl<T: Real> Default for Reflex<T> {
     }
 }
 
+/// The lags the reflex correlates the increments at, 1 to 3: 1 for a loop that rings at the
+/// Nyquist rate; 2 and 3 for one whose fed-back accelerations are 1 or 2 samples late (its
+/// unstable roots of z^{d+1} = 1 − g sit at ±90° and at ±60°, 180°: their increments flip sign
+/// every d + 1 samples, where the lag-1 correlation sees nothing). Not more: the torque rate
+/// limit stretches such a ringing into a triangle wave of 7 to 8 samples, which lags up to 10
+/// would catch, but they also trip the estimator study's high-noise adaptive case, whose
+/// torque swings by 50–100 N·m a tick (docs/sensors.md).
+pub const LAGS: usize = 3;
+
 /// The reflex's memory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReflexState<T: Real, const N: usize> {
     last: Option<SVector<T, N>>,
-    last_delta: Option<SVector<T, N>>,
-    num: T,
-    den: T,
+    /// The last increments, the newest first.
+    deltas: [Option<SVector<T, N>>; LAGS],
+    num: [T; LAGS],
+    den: [T; LAGS],
     weight: T,
     run: u32,
-    /// The latest estimate ρ̂ (0 before there are two increments).
+    /// The latest estimate ρ̂, the largest over the lags (0 before there are two increments).
     pub estimate: T,
 }
 
@@ -68,9 +86,9 @@ impl<T: Real, const N: usize> Default for ReflexState<T, N> {
     fn default() -> Self {
         Self {
             last: None,
-            last_delta: None,
-            num: T::zero(),
-            den: T::zero(),
+            deltas: [None; LAGS],
+            num: [T::zero(); LAGS],
+            den: [T::zero(); LAGS],
             weight: T::zero(),
             run: 0,
             estimate: T::zero(),
@@ -119,21 +137,33 @@ impl<T: Real> Reflex<T> {
         let x = tau.component_div(scale);
         let delta = s.last.map(|l| x - l);
         s.last = Some(x);
-        let (Some(d), Some(p)) = (delta, s.last_delta) else {
-            s.last_delta = delta;
+        let Some(d) = delta else {
             return false;
         };
-        s.last_delta = Some(d);
         let b = self.forgetting;
-        s.num = b * s.num - d.dot(&p);
-        s.den = b * s.den + p.norm_squared();
-        s.weight = b * s.weight + T::one();
-        s.estimate = if s.den > T::zero() {
-            s.num / s.den
-        } else {
-            T::zero()
+        let mut best = None::<(T, T)>;
+        for lag in 0..LAGS {
+            if let Some(p) = s.deltas[lag] {
+                s.num[lag] = b * s.num[lag] - d.dot(&p);
+                s.den[lag] = b * s.den[lag] + p.norm_squared();
+                let rho = if s.den[lag] > T::zero() {
+                    s.num[lag] / s.den[lag]
+                } else {
+                    T::zero()
+                };
+                if best.is_none_or(|(r, _)| rho > r) {
+                    best = Some((rho, s.den[lag]));
+                }
+            }
+        }
+        s.deltas.copy_within(0..LAGS - 1, 1);
+        s.deltas[0] = Some(d);
+        let Some((rho, den)) = best else {
+            return false;
         };
-        let rms = (s.den / (s.weight * T::lit(N as f64))).sqrt();
+        s.weight = b * s.weight + T::one();
+        s.estimate = rho;
+        let rms = (den / (s.weight * T::lit(N as f64))).sqrt();
         if s.estimate >= self.ratio && rms >= self.floor {
             s.run = s.run.saturating_add(1);
         } else {
