@@ -3,9 +3,10 @@
 //! 1. Replays the golden vectors recorded on the host (`armloop golden`) through each law of
 //!    the paper's 2-link arm (and the paper law with the online estimator), and through the Panda's 6-D pose controller (its chain from the
 //!    generated `const`s of `armloop model --rust`), and compares every torque with the
-//!    host's f32 output.
+//!    host's f32 output; and the safety layer's and the model-based observer's vectors.
 //! 2. Runs a short closed loop on the target: the arm model stepped in f32 by RK4.
-//! 3. Counts instructions per controller step with SysTick under `-icount shift=0`.
+//! 3. Counts instructions per controller step (and per safety-layer and observer sample) with
+//!    SysTick under `-icount shift=0`.
 //! 4. Measures the worst stack use of a step by painting the stack.
 //!
 //! Exits non-zero (semihosting EXIT_FAILURE) on any mismatch.
@@ -13,6 +14,9 @@
 #![no_main]
 
 use armloop_controller::estimate::{AdaptiveRelaxation, Estimator, ScalarRls, ScalarRlsConfig};
+use armloop_controller::observe::{
+    JointReading, Observer, ObserverConfig, ObserverKind, ObserverState,
+};
 use armloop_controller::safety::{JointLimits, Safety, SafetyConfig, SafetyState};
 use armloop_controller::{
     ComputedTorque, Controller, ControllerConfig, ControllerState, Gains, GuardedInverse,
@@ -98,6 +102,26 @@ struct SafetyTick {
     present: bool,
     tau: [u32; 2],
     flags: u16,
+}
+
+/// The observer's settings (`[sensors]`), floats as IEEE-754 bits; `kind` 0 difference,
+/// 1 Kalman, 2 model-based.
+struct ObserverBits {
+    kind: u8,
+    dt: [u32; 1],
+    delay: u8,
+    q_noise: [u32; 1],
+    qd_noise: [u32; 1],
+    jerk: [u32; 1],
+    cutoff_hz: [u32; 1],
+}
+
+/// One tick of the observer: the encoders' reading, the last three commanded torques (newest
+/// first) and the host's estimate (q̂, q̂̇, q̂̈).
+struct ObserverTick {
+    q: [u32; 2],
+    commanded: [u32; 6],
+    estimate: [u32; 6],
 }
 
 include!("../golden/vectors.rs");
@@ -592,6 +616,121 @@ fn safety_instructions(safety: &Safety<f32, 2>, per_tick: u32) -> u32 {
     with.saturating_sub(empty) * per_tick / (reps * prepared.len() as u32)
 }
 
+/// The observer of the vectors, validated as on the host.
+#[inline(never)]
+fn observer() -> Observer<f32> {
+    let c = &OBSERVER_CONFIG;
+    let kind = match c.kind {
+        0 => ObserverKind::Difference,
+        1 => ObserverKind::Kalman,
+        _ => ObserverKind::Model,
+    };
+    match Observer::try_new(ObserverConfig {
+        kind,
+        dt: f(c.dt[0]),
+        delay: c.delay,
+        q_noise: f(c.q_noise[0]),
+        qd_noise: f(c.qd_noise[0]),
+        jerk: f(c.jerk[0]),
+        cutoff_hz: f(c.cutoff_hz[0]),
+    }) {
+        Ok(o) => o,
+        Err(e) => {
+            hprintln!("observer configuration: {}", e);
+            debug::exit(debug::EXIT_FAILURE);
+            loop {}
+        }
+    }
+}
+
+/// One observer sample on the paper's arm: the model's acceleration of the commanded torques.
+#[inline(always)]
+fn observe(
+    o: &Observer<f32>,
+    arm: &TwoLink<f32>,
+    st: &mut ObserverState<f32, 2>,
+    q: &SVector<f32, 2>,
+    commanded: &[SVector<f32, 2>; 3],
+) -> armloop_controller::JointEstimate<f32, 2> {
+    let reading = JointReading { q: *q, qd: None };
+    o.process(st, &reading, |q, qd, i| {
+        arm.forward_dynamics(q, qd, &commanded[i])
+            .unwrap_or_else(SVector::zeros)
+    })
+}
+
+/// Replays the observer's vector; the worst difference in ulp.
+#[inline(never)]
+fn replay_observer(o: &Observer<f32>) -> u32 {
+    let arm = TwoLink::<f32>::paper();
+    let mut st = ObserverState::default();
+    let mut worst = 0;
+    for (i, t) in OBSERVER.iter().enumerate() {
+        let commanded = [
+            v2(&t.commanded[0..2]),
+            v2(&t.commanded[2..4]),
+            v2(&t.commanded[4..6]),
+        ];
+        let e = observe(o, &arm, &mut st, &v2(&t.q), &commanded);
+        let got = [e.q[0], e.q[1], e.qd[0], e.qd[1], e.qdd[0], e.qdd[1]];
+        for (j, g) in got.iter().enumerate() {
+            let d = ulp_diff(*g, f(t.estimate[j]));
+            if d > MAX_ULP {
+                hprintln!("MISMATCH observer tick {} component {}: {} ulp", i, j, d);
+            }
+            worst = worst.max(d);
+        }
+    }
+    hprintln!(
+        "observer (model-based, 2-link, 17-bit encoders, 1 sample late): {} ticks, worst {} ulp",
+        OBSERVER.len(),
+        worst
+    );
+    worst
+}
+
+/// Instructions per observer sample, over the vector's ticks 100–149 repeated 20 times, less
+/// the loop's own cost.
+#[inline(never)]
+fn observer_instructions(o: &Observer<f32>, per_tick: u32) -> u32 {
+    let arm = TwoLink::<f32>::paper();
+    let ticks = &OBSERVER[100..150];
+    let prepared: [(SVector<f32, 2>, [SVector<f32, 2>; 3]); 50] = core::array::from_fn(|i| {
+        let t = &ticks[i];
+        (
+            v2(&t.q),
+            [
+                v2(&t.commanded[0..2]),
+                v2(&t.commanded[2..4]),
+                v2(&t.commanded[4..6]),
+            ],
+        )
+    });
+    let mut st = ObserverState::default();
+    let reps = 20u32;
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for (q, c) in prepared.iter() {
+            core::hint::black_box(observe(
+                o,
+                &arm,
+                &mut st,
+                core::hint::black_box(q),
+                core::hint::black_box(c),
+            ));
+        }
+    }
+    let with = elapsed(start, SYST::get_current());
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for p in prepared.iter() {
+            core::hint::black_box(core::hint::black_box(p));
+        }
+    }
+    let empty = elapsed(start, SYST::get_current());
+    with.saturating_sub(empty) * per_tick / (reps * prepared.len() as u32)
+}
+
 const PAINT: u32 = 0xdead_beef;
 const PAINT_WORDS: usize = 4096;
 
@@ -715,6 +854,8 @@ fn main() -> ! {
     worst = worst.max(replay("ur5 position (paper)", &ur5, &UR5, chain_tick));
     let safety = safety_layer();
     worst = worst.max(replay_safety(&safety));
+    let obs = observer();
+    worst = worst.max(replay_observer(&obs));
 
     let (e0, e1, stops) = closed_loop(&PAPER_CONFIG, &safety);
     hprintln!(
@@ -747,6 +888,10 @@ fn main() -> ! {
     hprintln!(
         "instructions per safety-layer sample (2-link): {}",
         safety_instructions(&safety, per_tick)
+    );
+    hprintln!(
+        "instructions per observer sample (model-based, 2-link, 1 sample late): {}",
+        observer_instructions(&obs, per_tick)
     );
 
     let ok = worst <= MAX_ULP && e1 < 0.01 && e1.is_finite() && stops == 0;

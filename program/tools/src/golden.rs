@@ -256,7 +256,95 @@ pub fn generate(root: &Path, logs: &Path) -> Result<String, ToolError> {
     }
     let sc = scenario(&base, LawKind::Paper);
     build::dispatch(&sc, WriteSafety { out: &mut s })??;
+    let mut sc = scenario(&base, LawKind::Paper);
+    sc.sensors = Some(armloop_scenario::SensorsSpec {
+        encoder: Some(armloop_scenario::sensors::EncoderPreset::Smartabs),
+        delay: 1,
+        ..Default::default()
+    });
+    build::dispatch(&sc, WriteObserver { out: &mut s })??;
     Ok(s)
+}
+
+/// Ticks of the observer's vector.
+pub const OBSERVER_TICKS: usize = 200;
+
+/// Writes `OBSERVER_CONFIG` and `OBSERVER: [ObserverTick; OBSERVER_TICKS]`: the f32 model-based
+/// observer of the paper's arm on its closed loop with 17-bit encoders and a sample of delay
+/// (`[sensors]`), all in f32 as on the target. Each tick holds the encoders' reading, the last
+/// three commanded torques (the observer's inputs through the model) and the estimate.
+struct WriteObserver<'a> {
+    out: &'a mut String,
+}
+
+impl Visit for WriteObserver<'_> {
+    type Out = Result<(), ToolError>;
+    fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
+        self,
+        sc: &Scenario,
+        arms: Arms<A, N, D>,
+    ) -> Self::Out {
+        use armloop_controller::observe::{JointReading, ObserverKind, ObserverState};
+        use armloop_shared::{Dynamics, SVector};
+        let s = self.out;
+        let Some(o) = sc.observing::<f32, N>()? else {
+            return Ok(());
+        };
+        let c = o.observer.config();
+        let kind = match c.kind {
+            ObserverKind::Difference => 0,
+            ObserverKind::Kalman => 1,
+            ObserverKind::Model => 2,
+        };
+        let _ = writeln!(
+            s,
+            "const OBSERVER_CONFIG: ObserverBits = ObserverBits {{ kind: {kind}, dt: {}, delay: {}, \
+             q_noise: {}, qd_noise: {}, jerk: {}, cutoff_hz: {} }};",
+            bits(&[c.dt]),
+            c.delay,
+            bits(&[c.q_noise]),
+            bits(&[c.qd_noise]),
+            bits(&[c.jerk]),
+            bits(&[c.cutoff_hz]),
+        );
+        let model = arms.model.cast_to::<f32>();
+        let mut p = plant(sc, &arms);
+        let mut ctl = tracking::<f32, A, N, D>(sc, &arms)?;
+        let mut chain = armloop_sim::sensor_chain::<N, D>(sc)?;
+        let mut st = ObserverState::<f32, N>::default();
+        let mut commanded = [SVector::<f32, N>::zeros(); 3];
+        let _ = writeln!(s, "const OBSERVER: [ObserverTick; {OBSERVER_TICKS}] = [");
+        for _ in 0..OBSERVER_TICKS {
+            let m = p.measure()?;
+            let sensed = chain.as_mut().map_or(m, |c| c.sense(&m));
+            let reading = JointReading {
+                q: sensed.q.map(|x| x as f32),
+                qd: None,
+            };
+            let e = o.observer.process(&mut st, &reading, |q, qd, i| {
+                model
+                    .forward_dynamics(q, qd, &commanded[i])
+                    .unwrap_or_else(SVector::zeros)
+            });
+            let flat: Vec<f32> = commanded.iter().flat_map(|c| c.iter().copied()).collect();
+            let est: Vec<f32> = [e.q, e.qd, e.qdd]
+                .iter()
+                .flat_map(|v| v.iter().copied())
+                .collect();
+            let _ = writeln!(
+                s,
+                "    ObserverTick {{ q: {}, commanded: {}, estimate: {} }},",
+                bits(reading.q.as_slice()),
+                bits(&flat),
+                bits(&est),
+            );
+            let (cmd, _) = ctl.step(&sensed, false);
+            commanded = [cmd.tau, commanded[0], commanded[1]];
+            p.advance(&cmd.tau.map(f64::from))?;
+        }
+        let _ = writeln!(s, "];\n");
+        Ok(())
+    }
 }
 
 /// Ticks of the safety layer's vector.
