@@ -202,6 +202,52 @@ fn a_restarted_sweep_runs_only_the_points_not_yet_written() {
 }
 
 #[test]
+fn with_every_reading_late_the_boundary_stays_where_the_theory_puts_it() {
+    // With d samples of delay on every reading the acceleration loop is z^{d+1} = 1 − g:
+    // stable for g < 2 whatever d (docs/sensors.md). The status alone cannot say so (the
+    // reflex misses some of the rate-limited ringing), so the torque noise judges: a stable
+    // point moves its torque by millinewton-metres a tick, a ringing one by tens of N·m.
+    for delay in [1, 2] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut sc = base(2.0);
+        sc.sensors = Some(
+            toml::from_str(&format!(
+                "velocity = \"exact\"\nobserver = \"none\"\ndelay = {delay}"
+            ))
+            .unwrap(),
+        );
+        let g = grid(&[
+            "jacobian_error.k=0:0.9:0.1",
+            "controller.relaxation=0.1:1.9:0.2",
+        ]);
+        sweep(&sc, Path::new("."), g, Shard::ALL, 2, dir.path(), None).unwrap();
+        let rows = csv(dir.path());
+        assert_eq!(rows.len(), 100);
+        let mut wrong = Vec::new();
+        for r in &rows {
+            let (k, l): (f64, f64) = (r[1].parse().unwrap(), r[2].parse().unwrap());
+            let g = l / (1.0 - k);
+            if (g - 2.0).abs() < 1e-9 {
+                continue;
+            }
+            let noise: f64 = r[10].parse().unwrap();
+            let rings = r[3] != "ok" || noise > 1.0;
+            if rings != (g > 2.0) {
+                wrong.push((k, l, r[3].clone(), noise));
+            }
+        }
+        // As on the map without delay: at most 2 of 100 off, and only near the boundary.
+        assert!(wrong.len() <= 2, "delay {delay}: {wrong:?}");
+        for (k, l, ..) in &wrong {
+            assert!(
+                (l / (1.0 - k) - 2.0).abs() < 0.2,
+                "delay {delay}: {wrong:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn the_scalar_k_map_agrees_with_the_analytic_boundary() {
     let dir = tempfile::tempdir().unwrap();
     let sc = base(2.0);
