@@ -1,4 +1,5 @@
-//! `armloop sim`: a scenario offline, the paper's cases, or the estimator study.
+//! `armloop sim`: a scenario offline, the paper's cases, the estimator study or the sensor
+//! study.
 use super::{outcome, CliError};
 use armloop_log as report;
 use armloop_scenario::Scenario;
@@ -23,6 +24,11 @@ pub(crate) struct SimArgs {
     /// of the repository in the current directory; default output out/estimator).
     #[arg(long, conflicts_with_all = ["paper", "scenario"])]
     estimator_study: bool,
+    /// Run the sensor study: encoder bits × delay × observer × law on the 2-link arm, the
+    /// Panda and the UR5 with an unknown tool (needs `scenarios/` of the repository in the
+    /// current directory; default output out/sensors; docs/sensors.md).
+    #[arg(long, conflicts_with_all = ["paper", "scenario", "estimator_study"])]
+    sensor_study: bool,
 }
 
 const PAPER_BASE: &str = include_str!("../../scenarios/paper.toml");
@@ -34,9 +40,13 @@ pub(crate) fn run(a: SimArgs) -> Result<(), CliError> {
         out,
         paper,
         estimator_study: study,
+        sensor_study,
     } = a;
     if study {
         return estimator_study(out.as_deref());
+    }
+    if sensor_study {
+        return sensor_study_run(out.as_deref());
     }
     let sc = match (&scenario, paper) {
         (Some(p), _) => super::load(p)?,
@@ -163,6 +173,21 @@ fn estimator_study(out: Option<&Path>) -> Result<(), CliError> {
     print!("{table}");
     println!(
         "wrote {0}/estimator.md, {0}/estimator.json, {0}/convergence.svg",
+        dir.display()
+    );
+    Ok(())
+}
+
+fn sensor_study_run(out: Option<&Path>) -> Result<(), CliError> {
+    let dir = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("out").join("sensors"));
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let table = armloop_tools::sensor_study::run_all(Path::new("scenarios"), &dir, threads)
+        .map_err(CliError::failed)?;
+    print!("{table}");
+    println!(
+        "wrote {0}/sensors.md, {0}/sensors.json, {0}/sensors.svg",
         dir.display()
     );
     Ok(())

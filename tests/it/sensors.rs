@@ -188,3 +188,49 @@ fn without_a_task_space_sensor_an_unknown_tool_stays_unknown() {
     assert!(tracker < 1e-3, "{tracker}");
     assert!(model > 0.05, "{model}");
 }
+
+#[test]
+fn the_sensor_study_builds_each_point_and_tables_what_it_ran() {
+    use armloop_tools::sensor_study::{
+        markdown, variant, Point, BITS, CASES, DELAYS, LAWS, OBSERVERS,
+    };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    // Every point of the study is a scenario that validates, with its encoder and delay.
+    for (file, _) in CASES {
+        let base = Scenario::load(&root.join(file)).unwrap();
+        for (bits, delay) in [(BITS[0], DELAYS[2]), (BITS[2], DELAYS[0])] {
+            for (_, o) in OBSERVERS {
+                let sc = variant(&base, bits, delay, o, LAWS[0].1);
+                sc.validate().unwrap();
+                let chain = sc.sensor_chain::<2>();
+                if file == "default.toml" {
+                    let chain = chain.unwrap().unwrap();
+                    assert_eq!(chain.counts, Some([f64::from(1u32 << bits); 2]));
+                    assert_eq!(chain.delay, delay);
+                }
+            }
+        }
+    }
+    // The tables: a safe stop reads "stop", and the naive and exact laws' failures are counted.
+    let point = |law: &'static str, status: &'static str| Point {
+        case: "default.toml",
+        bits: 17,
+        delay: 1,
+        observer: "kalman",
+        law,
+        status,
+        rms_last_second: 1.25e-3,
+        settling_time: Some(0.5),
+        tau_noise: 0.02,
+    };
+    let md = markdown(&[
+        point("paper", "safe stop"),
+        point("naive", "ok"),
+        point("exact", "diverged"),
+    ]);
+    assert!(
+        md.contains("| 17 | 1 | — / — / — | stop / 1.3e-3 / diverged | — / — / — |"),
+        "{md}"
+    );
+    assert!(md.contains("did not end ok: 1 of 2."), "{md}");
+}
