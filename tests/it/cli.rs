@@ -98,11 +98,15 @@ fn a_diverging_run_reports_where_and_exits_cleanly() {
         + "\n[safety]\nreflex = false\n";
     let sc = write(dir.path(), "cycle.toml", &cycle);
     let out = dir.path().join("cycle");
-    let (code, _, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
-    // A bounded limit cycle within the tracking bound: ok, though it never settles.
-    assert_eq!(code, 0, "{stderr}");
+    let (code, stdout, stderr) = armloop(&["sim", &sc, "--out", out.to_str().unwrap()]);
+    // A bounded limit cycle within the tracking bound: not ok, because the torque rings at the
+    // rate limit (the arm is not doing what was asked, though it stays near the reference).
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stdout.contains("ringing: "), "{stdout}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["ok"], false);
+    assert!(s["ringing"]["rate_limited"].as_f64().unwrap() > 0.5, "{s}");
     assert!(s["norm"]["settling_time"].is_null(), "{s}");
     assert!(s["norm"]["rms_last_second"].as_f64().unwrap() > 1e-3, "{s}");
     assert!(

@@ -8,7 +8,7 @@
 //!    through a first-order low-pass ([`Velocity::Drive`]); or a tachometer, the exact q̇ plus
 //!    white noise ([`Velocity::Tachometer`]); or the plant's own ([`Velocity::Exact`]).
 //! 3. **Delay**: every reading, joint and task, `delay` samples late (0, 1 or 2); until the
-//!    first reading is that old, the first one.
+//!    first reading is that old, the first one. The sample's time `t` stays the loop's own.
 //!
 //! q̈ and, without an external tracker, X, Ẋ and Ẍ are not sensed: their fields keep the
 //! plant's values, for the log that judges the run, and the controller is configured not to
@@ -175,7 +175,9 @@ impl<const N: usize, const D: usize> SensorChain<N, D> {
         // The delay line: slot k mod 3 holds sample k.
         let d = u64::from(self.cfg.delay);
         self.line[(self.seen % 3) as usize] = s;
-        let out = self.line[(self.seen.saturating_sub(d) % 3) as usize];
+        let mut out = self.line[(self.seen.saturating_sub(d) % 3) as usize];
+        // The sample's time is the loop's clock, not a reading: it is never late.
+        out.t = m.t;
         self.seen += 1;
         out
     }

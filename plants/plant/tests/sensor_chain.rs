@@ -97,7 +97,9 @@ fn every_reading_is_as_late_as_the_delay() {
         let mut c = SensorChain::<2, 2>::new(cfg(None, Velocity::Exact, delay)).unwrap();
         for k in 0..50 {
             let s = c.sense(&truth(k));
-            let late = truth(k.saturating_sub(delay as usize));
+            let mut late = truth(k.saturating_sub(delay as usize));
+            // The readings are late; the sample's time is the loop's.
+            late.t = truth(k).t;
             assert_eq!(s, late, "delay {delay}, tick {k}");
         }
     }

@@ -63,6 +63,11 @@ pub struct Summary {
     pub estimate: Option<EstimateSummary>,
     /// The first tick whose position error exceeded the tracking bound, if one did.
     pub off_track: Option<OffTrack>,
+    /// Whether the torque rang over the last second: held at the safety layer's rate limit on
+    /// more than half its ticks while changing a tick by more than [`RINGING_RATIO`] of its
+    /// own RMS. Such a run is not ok.
+    #[serde(default)]
+    pub ringing: Option<Ringing>,
 }
 
 /// Where a run left its tracking bound ([`TrackingBound`]).
@@ -75,6 +80,26 @@ pub struct OffTrack {
     /// The bound, m.
     pub bound: f64,
 }
+
+/// A torque that changes each tick by a large part of itself: a loop ringing at the rate
+/// limit, which the divergence reflex does not always see (docs/sensors.md).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Ringing {
+    /// RMS of Δτ per tick over the last second, N·m.
+    pub tau_noise: f64,
+    /// RMS of τ over the last second, N·m.
+    pub tau_rms: f64,
+    /// Share of the last second's ticks the safety layer held to the rate limit.
+    pub rate_limited: f64,
+}
+
+/// A run rings when, over its last second, the safety layer held its torque to the rate limit
+/// on more than half the ticks and the torque noise exceeded this share of the torque's RMS: a
+/// loop oscillating as fast as the motors are let follow. Healthy runs are rate-limited only
+/// while a large start error is taken up; the ringing runs of the delayed k-λ maps
+/// (docs/sensors.md) are rate-limited on nearly every tick, with a torque noise of 80–90 % of
+/// the torque's RMS.
+pub const RINGING_RATIO: f64 = 0.3;
 
 /// The online estimator over a run.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
@@ -274,9 +299,9 @@ pub struct Summarizer {
     started: Option<Started>,
     last_t: f64,
     max_abs_tau: Vec<f64>,
-    /// The last row's τ, and (t, Σ Δτ²) of each row over the last second.
+    /// The last row's τ, and (t, Σ Δτ², Σ τ², rate-limited) of each row over the last second.
     last_tau: Option<Vec<f64>>,
-    tau_steps: VecDeque<(f64, f64)>,
+    tau_steps: VecDeque<(f64, f64, f64, bool)>,
     flags: FlagCounts,
     stop: Option<StopAcc>,
     moved_from_start: f64,
@@ -383,11 +408,13 @@ impl Summarizer {
                 .zip(&r.tau)
                 .map(|(a, b)| (b - a) * (b - a))
                 .sum::<f64>();
-            self.tau_steps.push_back((r.t, sq));
+            let tau_sq = r.tau.iter().map(|t| t * t).sum::<f64>();
+            let limited = Flags(r.flags).contains(Flags::RATE_LIMITED);
+            self.tau_steps.push_back((r.t, sq, tau_sq, limited));
             while self
                 .tau_steps
                 .front()
-                .is_some_and(|(t, _)| *t < r.t - 1.0 + 1e-9)
+                .is_some_and(|(t, ..)| *t < r.t - 1.0 + 1e-9)
             {
                 self.tau_steps.pop_front();
             }
@@ -473,6 +500,17 @@ impl Summarizer {
             moved_joint: s.moved_joint,
             moved_from_start_m: self.moved_from_start,
         });
+        let samples = (self.tau_steps.len() * self.n).max(1) as f64;
+        let tau_noise = (self.tau_steps.iter().map(|(_, sq, ..)| sq).sum::<f64>() / samples).sqrt();
+        let tau_rms = (self.tau_steps.iter().map(|(_, _, t, _)| t).sum::<f64>() / samples).sqrt();
+        let rate_limited = self.tau_steps.iter().filter(|(.., l)| *l).count() as f64
+            / self.tau_steps.len().max(1) as f64;
+        let ringing =
+            (rate_limited > 0.5 && tau_noise > RINGING_RATIO * tau_rms).then_some(Ringing {
+                tau_noise,
+                tau_rms,
+                rate_limited,
+            });
         let (status, ok) = match (status, &safe_stop) {
             (Status::Diverged(d), _) => (d.to_string(), false),
             (Status::Ok, Some(s)) if s.cause.is_some() => (
@@ -491,7 +529,19 @@ impl Summarizer {
                     ),
                     false,
                 ),
-                None => ("ok".to_string(), true),
+                None => match &ringing {
+                    Some(r) => (
+                        format!(
+                            "ringing: over the last second the torque changed by {:.3} N·m a \
+                             tick, {:.0} % of its RMS, held to the rate limit on {:.0} % of the ticks",
+                            r.tau_noise,
+                            100.0 * r.tau_noise / r.tau_rms.max(f64::MIN_POSITIVE),
+                            100.0 * r.rate_limited
+                        ),
+                        false,
+                    ),
+                    None => ("ok".to_string(), true),
+                },
             },
         };
         Summary {
@@ -507,14 +557,13 @@ impl Summarizer {
             norm,
             orientation,
             max_abs_tau: self.max_abs_tau.clone(),
-            tau_noise: (self.tau_steps.iter().map(|(_, sq)| sq).sum::<f64>()
-                / (self.tau_steps.len() * self.n).max(1) as f64)
-                .sqrt(),
+            tau_noise,
             flagged_ticks: self.flags,
             safe_stop,
             safety,
             interrupted: None,
             log_drops: 0,
+            ringing,
             off_track: self
                 .exceeded
                 .map(|(t, error, bound)| OffTrack { t, error, bound }),

@@ -33,7 +33,7 @@ pub const METRICS: [&str; 9] = [
 ];
 
 /// The statuses a point can have ([`PointResult::status`]).
-pub const STATUSES: [&str; 4] = ["ok", "diverged", "safe stop", "off track"];
+pub const STATUSES: [&str; 5] = ["ok", "diverged", "safe stop", "off track", "ringing"];
 
 /// The metric columns with what their cells hold: what a row read back (a resume, a merge)
 /// is checked against.
@@ -153,6 +153,7 @@ pub fn run_point_until(
         Status::Ok => match (latched, &sum.off_track) {
             (Some(st), _) => ("safe stop", Some(st.t)),
             (None, Some(o)) => ("off track", Some(o.t)),
+            (None, None) if sum.ringing.is_some() => ("ringing", None),
             (None, None) => ("ok", None),
         },
     };
