@@ -141,6 +141,57 @@ fn model<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
     });
 }
 
+/// One observer sample per design (`[sensors]` with 17-bit encoders and a sample of delay),
+/// on the encoders' readings of the closed loop, the model's inputs from the controller's
+/// model: what the controller adds per step with sensors on.
+fn observer<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
+    c: &mut Criterion,
+    name: &str,
+    sc: &Scenario,
+    arms: &Arms<A, N, D>,
+    meas: &[Measurement<f64, N, D>],
+) {
+    use armloop_controller::observe::{JointReading, ObserverState};
+    use armloop_shared::SVector;
+    let precision = precision::<T>();
+    let model = arms.model.cast_to::<T>();
+    for design in ["model", "kalman", "difference"] {
+        let mut sc = sc.clone();
+        sc.sensors = Some(
+            toml::from_str(&format!(
+                "encoder = \"smartabs\"\ndelay = 1\nobserver = \"{design}\""
+            ))
+            .unwrap(),
+        );
+        let o = sc.observing::<T, N>().unwrap().unwrap();
+        let step = 2.0 * std::f64::consts::PI / 131_072.0;
+        let readings: Vec<SVector<T, N>> = meas
+            .iter()
+            .map(|m| m.q.map(|q| T::lit((q / step).round() * step)))
+            .collect();
+        let tau = [model.gravity(&readings[0]); 3];
+        let mut st = ObserverState::<T, N>::default();
+        let mut i = 0usize;
+        c.bench_function(&format!("observer/{design}/{name}/{precision}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % readings.len();
+                let reading = JointReading {
+                    q: readings[i],
+                    qd: None,
+                };
+                black_box(
+                    o.observer
+                        .process(&mut st, black_box(&reading), |q, qd, k| {
+                            model
+                                .forward_dynamics(q, qd, &tau[k])
+                                .unwrap_or_else(SVector::zeros)
+                        }),
+                )
+            })
+        });
+    }
+}
+
 impl Visit for Bench<'_> {
     type Out = ();
     fn visit<A: ArmModel<N, D>, const N: usize, const D: usize>(
@@ -154,6 +205,8 @@ impl Visit for Bench<'_> {
         model::<f32, A, N, D>(c, name, &arms.plant.cast_to::<f32>(), &meas);
         controller::<f64, A, N, D>(c, name, sc, &arms, &meas);
         controller::<f32, A, N, D>(c, name, sc, &arms, &meas);
+        observer::<f64, A, N, D>(c, name, sc, &arms, &meas);
+        observer::<f32, A, N, D>(c, name, sc, &arms, &meas);
         let mut ctl = armloop_sim::tracking::<f64, A, N, D>(sc, &arms).unwrap();
         let mut plant = armloop_sim::plant(sc, &arms);
         let m = plant.measure().unwrap();

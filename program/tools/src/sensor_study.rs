@@ -1,6 +1,6 @@
 //! The sensor study (docs/sensors.md): each law on what an arm measures. For the paper's
 //! 2-link arm (k = 0.6), the Panda and the UR5 with an unknown tool, with the drive's velocity
-//! and a task-space tracker: encoder resolution (14, 17, 20 bits) × delay (0, 1, 2 samples)
+//! and a task-space tracker: encoder resolution (12, 14, 17, 20 bits) × delay (0, 1, 2 samples)
 //! × observer (model, kalman, difference) × law (paper, naive, exact), 5 s each. It writes
 //! `sensors.md` (the tables: RMS, settling time, torque noise, safe stops), `sensors.json`
 //! (every point) and `sensors.svg` (RMS against delay, 17-bit encoders).
@@ -19,7 +19,7 @@ pub const CASES: [(&str, &str); 3] = [
     ("ur5-tool.toml", "UR5, unknown tool"),
 ];
 /// Encoder resolutions, bits.
-pub const BITS: [u32; 3] = [14, 17, 20];
+pub const BITS: [u32; 4] = [12, 14, 17, 20];
 /// Delays, samples.
 pub const DELAYS: [u8; 3] = [0, 1, 2];
 /// Observers, by their scenario names.
