@@ -218,6 +218,23 @@ fn an_outage_is_named_and_the_rest_replays_to_the_bit() {
 }
 
 #[test]
+fn an_outage_with_sensors_replays_to_the_bit() {
+    // The observer carries state from step to step: the replay must skip the outage's ticks as
+    // the sim's controller did, while the sensor chain runs on every one of them.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = shipped(
+        dir.path(),
+        "default.toml",
+        2.0,
+        "[faults]\noutage = [0.5, 0.3]\n[sensors]\nencoder = \"smartabs\"\ndelay = 1\n",
+    );
+    let src = sim(dir.path(), &sc);
+    let r = replay(&src, dir.path(), "outage", &[]);
+    assert_eq!(r["identical"], true, "{r}");
+    assert!(r["no_command_ticks"].as_u64().unwrap() > 250, "{r}");
+}
+
+#[test]
 fn bad_input_gets_one_line_and_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
     let sc = shipped(dir.path(), "default.toml", 0.2, "");

@@ -10,10 +10,12 @@
 //! the first tick that differs, and the ticks at which the original had no command (a miss or
 //! an outage). With the controller unchanged the replay is bit-identical.
 //!
-//! The controller's output depends on its state only through the re-arm blend of the
-//! reference clock (`ResumeState`): a replay steps the controller once per logged row, as the
-//! original did unless it skipped a state it was too late for (`controller.json`:
-//! `skipped_states`) or the log was thinned (`log_every` > 1, reported as gaps).
+//! The controller carries state from step to step (the reference clock's re-arm blend, the
+//! online estimator, the observer of `[sensors]`): a replay steps the controller once per
+//! logged row, as the original did, unless it skipped a state it was too late for
+//! (`controller.json`: `skipped_states`), never received it (a `sim` outage: a row without a
+//! command), or the log was thinned (`log_every` > 1, reported as gaps). The sensor chain
+//! runs on every logged row, as it ran on every tick.
 //!
 //! The firmware's golden vectors are one use of this: [`replay_each`]'s ticks of a short
 //! `sim`, written as the firmware's Rust (`armloop_tools::golden`).
@@ -56,6 +58,11 @@ pub struct Feed<'a> {
     pub rows: &'a mut dyn Iterator<Item = Result<Row, ReplayError>>,
     /// True for a tick whose state the original controller did not step on.
     pub unstepped: &'a dyn Fn(u64) -> bool,
+    /// Whether a row without a command is one the original controller did not step on: true
+    /// for a `sim` log, where only an outage leaves a tick without one; false for a `run`,
+    /// where a command that came too late was still a step (`controller.json` says which
+    /// states were skipped).
+    pub no_command_unstepped: bool,
 }
 
 /// Feeds the rows of `feed` (of an arm with the scenario's joint and task counts) through the
@@ -114,7 +121,7 @@ fn typed<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             |i| SVector::from_column_slice(task[i]),
         );
         let m = chain.as_mut().map_or(m, |c| c.sense(&m));
-        if (feed.unstepped)(row.k) {
+        if (feed.unstepped)(row.k) || (feed.no_command_unstepped && row.command.is_none()) {
             each(&ReplayTick {
                 row: &row,
                 replayed: None,
@@ -500,6 +507,8 @@ pub fn replay_dir(sc: &Scenario, source: &Path, out: &Path) -> Result<ReplayRepo
     let feed = Feed {
         rows: &mut rows,
         unstepped: &skip,
+        // A `sim` directory has no timing.json.
+        no_command_unstepped: !source.join("timing.json").exists(),
     };
     replay_each(sc, feed, &mut |t| {
         diff.push(t);

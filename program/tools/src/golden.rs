@@ -132,6 +132,7 @@ impl Visit for Write1<'_> {
         let feed = Feed {
             rows: &mut rows,
             unstepped: &|_| false,
+            no_command_unstepped: true,
         };
         replay_each(&short, feed, &mut |t| {
             let mismatch = |what: String| ReplayError::Each(format!("{name}: {what}"));
