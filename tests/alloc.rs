@@ -111,8 +111,11 @@ fn the_sensors_and_every_observer_do_not_allocate_in_either_precision() {
     let mut sc = Scenario::load(&path).unwrap();
     sc.duration = 11.0;
     sc.sensors = Some(
-        toml::from_str("encoder = \"aksim2\"\nvelocity = \"tachometer\"\ntask = \"model\"")
-            .unwrap(),
+        toml::from_str(
+            "encoder = \"aksim2\"\nvelocity = \"tachometer\"\ntask = \"model\"\n\
+             [imu]\npart = \"adxl355\"\nbias_walk = 50.0\nrate_hz = 500.0",
+        )
+        .unwrap(),
     );
     steps_without_allocating(sc, "panda with sensors");
 }

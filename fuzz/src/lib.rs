@@ -363,6 +363,7 @@ pub fn log_text(data: &[u8]) -> (u64, u64) {
         let feed = armloop_sim::replay::Feed {
             rows: &mut rows,
             unstepped: &|k| k % 7 == 3,
+            no_command_unstepped: true,
         };
         let replayed = armloop_sim::replay::replay_each(sc, feed, &mut |t| {
             if let Some(r) = &t.replayed {

@@ -125,6 +125,7 @@ fn the_scenario_reference_lists_every_field_of_the_schema() {
         (vec!["realtime"], vec![]),
         (vec!["safety"], vec![]),
         (vec!["sensors"], vec![]),
+        (vec!["sensors", "imu"], vec![]),
         (vec!["faults"], vec![]),
         (vec!["tracking"], vec![]),
         (vec!["estimator"], vec![]),

@@ -32,6 +32,10 @@ fn bad_sensor_values_get_one_line_naming_the_field_and_exit_2() {
         ),
         ("encoder = \"nope\"", "sensors.encoder"),
         ("kounts = 4096", "sensors.kounts"),
+        ("[sensors.imu]\nrate_hz = 2000.0", "sensors.imu.rate_hz"),
+        ("[sensors.imu]\nnoise = -1.0", "sensors.imu.noise"),
+        ("[sensors.imu]\nbias_walk = 1e300", "sensors.imu.bias_walk"),
+        ("[sensors.imu]\npart = \"nope\"", "sensors.imu.part"),
     ] {
         let sc = shipped(
             dir.path(),
@@ -68,6 +72,10 @@ fn a_run_with_encoders_a_delay_and_each_observer_replays_to_the_bit() {
         (
             "ur5-tool.toml",
             "counts = 131072\nvelocity = \"exact\"\nobserver = \"none\"\ndelay = 2",
+        ),
+        (
+            "panda-tool.toml",
+            "encoder = \"smartabs\"\n[sensors.imu]\npart = \"adxl355\"\nbias_walk = 100.0\nrate_hz = 500.0",
         ),
     ] {
         let d = dir.path().join(name).join(sensors.len().to_string());
@@ -166,6 +174,13 @@ fn the_controller_does_not_read_what_the_sensors_do_not_give() {
     assert!(reads(&tracker, Bump::Task));
     assert!(reads(&tracker, Bump::Accelerations));
     assert!(!reads(&tracker, Bump::JointAcceleration));
+    // With an accelerometer and no tracker it reads Ẍ (the accelerometer's), but not X or q̈.
+    let imu = panda_tool(
+        "[sensors]\nencoder = \"smartabs\"\ntask = \"model\"\n[sensors.imu]\npart = \"adxl355\"\n",
+    );
+    assert!(reads(&imu, Bump::Accelerations));
+    assert!(!reads(&imu, Bump::JointAcceleration));
+    assert!(!reads(&imu, Bump::Task));
 }
 
 #[test]

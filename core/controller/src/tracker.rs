@@ -23,6 +23,9 @@ pub struct Observing<T: Real> {
     pub use_qd: bool,
     /// Whether X, Ẋ, Ẍ come from the model rather than from a task-space sensor's readings.
     pub task_from_model: bool,
+    /// Whether Ẍ's linear part (its first min(D, 3) components) is read even so: an
+    /// accelerometer at the task frame.
+    pub xdd_measured: bool,
 }
 
 /// A controller, its reference and its clock's policy; `T` is the controller's scalar, the
@@ -180,7 +183,13 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Tracker<T, 
                 _ => terms.x,
             };
             m.xd = j * e.qd;
+            let read = m.xdd;
             m.xdd = j * e.qdd + jdot_qdot;
+            if o.xdd_measured {
+                for i in 0..D.min(3) {
+                    m.xdd[i] = read[i];
+                }
+            }
         }
     }
 

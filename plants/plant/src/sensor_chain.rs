@@ -37,6 +37,26 @@ pub enum Velocity {
     },
 }
 
+/// An accelerometer at the task frame, in SI units (the scenario takes data-sheet units).
+///
+/// It gives the task frame's linear acceleration, the first min(D, 3) components of Ẍ, at its
+/// own rate (held between its samples), with a bias that starts at `bias` on every axis and
+/// walks, and white noise. The accelerometer sees gravity and turns with the tool; the
+/// controller is taken to remove gravity with its estimated orientation, which is exact where
+/// the Jacobian error is a tool offset (the orientation of the flange and of the tool agree),
+/// so what reaches it is the acceleration in the base frame plus bias and noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accelerometer {
+    /// Its sample rate, Hz (at most the control rate).
+    pub rate_hz: f64,
+    /// White noise density, m/s²/√Hz (σ per sample = density · √(rate/2)).
+    pub noise_density: f64,
+    /// The bias at start, m/s², on every axis.
+    pub bias: f64,
+    /// Bias random walk, m/s²/√s (the bias moves by this · √(1/rate) per sample).
+    pub bias_walk: f64,
+}
+
 /// The chain's settings, checked by [`SensorChain::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorChainConfig<const N: usize> {
@@ -48,8 +68,10 @@ pub struct SensorChainConfig<const N: usize> {
     pub delay: u8,
     /// The sample time, s.
     pub dt: f64,
-    /// The seed of the tachometer's noise.
+    /// The seed of the tachometer's and the accelerometer's noise.
     pub seed: u64,
+    /// An accelerometer at the task frame (None: Ẍ as the task-space tracker gives it).
+    pub accelerometer: Option<Accelerometer>,
 }
 
 impl<const N: usize> SensorChainConfig<N> {
@@ -63,7 +85,7 @@ impl<const N: usize> SensorChainConfig<N> {
 /// A bad [`SensorChainConfig`] value: the field and why.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SensorChainError {
-    /// `counts`, `velocity`, `delay` or `dt`.
+    /// `counts`, `velocity`, `delay`, `dt` or `accelerometer`.
     pub field: &'static str,
     /// Why.
     pub reason: &'static str,
@@ -88,6 +110,9 @@ pub struct SensorChain<const N: usize, const D: usize> {
     seen: u64,
     last_q: SVector<f64, N>,
     qd: SVector<f64, N>,
+    /// The accelerometer's bias and its last (held) reading, per axis.
+    accel_bias: [f64; 3],
+    accel_held: [f64; 3],
 }
 
 impl<const N: usize, const D: usize> SensorChain<N, D> {
@@ -129,7 +154,25 @@ impl<const N: usize, const D: usize> SensorChain<N, D> {
                 1.0
             }
         };
+        if let Some(a) = &cfg.accelerometer {
+            let rate = 1.0 / cfg.dt;
+            if !(a.rate_hz > 0.0 && a.rate_hz <= rate * (1.0 + 1e-9)) {
+                return bad(
+                    "accelerometer",
+                    "its rate must be > 0 and at most the control rate",
+                );
+            }
+            let ok = |x: f64| x.is_finite() && x >= 0.0;
+            if !(ok(a.noise_density) && a.bias.is_finite() && ok(a.bias_walk)) {
+                return bad(
+                    "accelerometer",
+                    "noise, bias and bias walk must be finite (noise and walk >= 0)",
+                );
+            }
+        }
         Ok(Self {
+            accel_bias: [cfg.accelerometer.map_or(0.0, |a| a.bias); 3],
+            accel_held: [0.0; 3],
             step: cfg.step(),
             cfg,
             alpha,
@@ -172,6 +215,25 @@ impl<const N: usize, const D: usize> SensorChain<N, D> {
             }
         };
         self.last_q = s.q;
+        if let Some(a) = self.cfg.accelerometer {
+            // A sample on the accelerometer's own clock: at tick k when its k·dt passes a
+            // whole number of its periods (every tick at the control rate).
+            let every = (1.0 / (a.rate_hz * self.cfg.dt)).round().max(1.0) as u64;
+            if self.seen % every == 0 {
+                let sigma = a.noise_density * (0.5 * a.rate_hz).sqrt();
+                let walk = a.bias_walk * (1.0 / a.rate_hz).sqrt();
+                for i in 0..D.min(3) {
+                    let mut n = || -> f64 {
+                        Normal::new(0.0, 1.0).map_or(0.0, |d| d.sample(&mut self.rng))
+                    };
+                    self.accel_bias[i] += walk * n();
+                    self.accel_held[i] = m.xdd[i] + self.accel_bias[i] + sigma * n();
+                }
+            }
+            for i in 0..D.min(3) {
+                s.xdd[i] = self.accel_held[i];
+            }
+        }
         // The delay line: slot k mod 3 holds sample k.
         let d = u64::from(self.cfg.delay);
         self.line[(self.seen % 3) as usize] = s;

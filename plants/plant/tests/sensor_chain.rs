@@ -1,7 +1,7 @@
 //! The sensor chain: encoders count, the drive differentiates them through its low-pass, a
 //! tachometer is noisy but seeded, every reading is as late as the delay, and bad values name
 //! their field.
-use armloop_plant::{SensorChain, SensorChainConfig, Velocity};
+use armloop_plant::{Accelerometer, SensorChain, SensorChainConfig, Velocity};
 use armloop_shared::{Measurement, SVector};
 
 const DT: f64 = 1e-3;
@@ -13,6 +13,7 @@ fn cfg(counts: Option<[f64; 2]>, velocity: Velocity, delay: u8) -> SensorChainCo
         delay,
         dt: DT,
         seed: 11,
+        accelerometer: None,
     }
 }
 
@@ -122,4 +123,55 @@ fn bad_values_name_their_field() {
     let mut c = cfg(None, Velocity::Exact, 0);
     c.dt = 0.0;
     assert_eq!(bad(c), "dt");
+}
+
+#[test]
+fn an_accelerometer_reads_xdd_at_its_rate_with_its_noise_and_a_walking_bias() {
+    let acc = |noise_density, bias, bias_walk, rate_hz| {
+        let mut c = cfg(None, Velocity::Exact, 0);
+        c.accelerometer = Some(Accelerometer {
+            rate_hz,
+            noise_density,
+            bias,
+            bias_walk,
+        });
+        SensorChain::<2, 2>::new(c).unwrap()
+    };
+    // White noise: σ = density · √(rate / 2); at 1 kHz and 0.01 m/s²/√Hz, 0.22 m/s².
+    let mut c = acc(0.01, 0.0, 0.0, 1000.0);
+    let err: Vec<f64> = (0..20_000)
+        .map(|k| c.sense(&truth(k)).xdd[0] - truth(k).xdd[0])
+        .collect();
+    let rms = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
+    assert!((rms - 0.01 * 500f64.sqrt()).abs() < 0.01, "{rms}");
+    // A constant bias, no noise: every reading is off by it; q̈ and X are untouched.
+    let mut c = acc(0.0, 0.05, 0.0, 1000.0);
+    for k in 0..100 {
+        let (s, m) = (c.sense(&truth(k)), truth(k));
+        assert!((s.xdd[1] - m.xdd[1] - 0.05).abs() < 1e-12);
+        assert_eq!((s.x, s.qdd), (m.x, m.qdd));
+    }
+    // At 250 Hz a reading is held for 4 ticks.
+    let mut c = acc(0.01, 0.0, 0.0, 250.0);
+    let r: Vec<f64> = (0..8).map(|k| c.sense(&truth(k)).xdd[0]).collect();
+    assert!(r[0] == r[3] && r[4] == r[7] && r[0] != r[4], "{r:?}");
+    // A bias walk of 0.01 m/s²/√s wanders about 0.01 · √T after T seconds.
+    let mut c = acc(0.0, 0.0, 0.01, 1000.0);
+    let drift = (0..100_000)
+        .map(|k| c.sense(&truth(k)).xdd[0] - truth(k).xdd[0])
+        .last()
+        .unwrap();
+    assert!(drift.abs() > 1e-4 && drift.abs() < 0.1, "{drift}");
+    // A rate above the control rate is refused.
+    let mut bad = cfg(None, Velocity::Exact, 0);
+    bad.accelerometer = Some(Accelerometer {
+        rate_hz: 2000.0,
+        noise_density: 0.0,
+        bias: 0.0,
+        bias_walk: 0.0,
+    });
+    assert_eq!(
+        SensorChain::<2, 2>::new(bad).unwrap_err().field,
+        "accelerometer"
+    );
 }

@@ -36,6 +36,36 @@ impl EncoderPreset {
     }
 }
 
+/// An accelerometer from a data sheet, by the name of its part.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AccelerometerPart {
+    /// Analog Devices ADXL355, a low-noise MEMS accelerometer: 22.5 µg/√Hz.
+    Adxl355,
+}
+
+/// `[sensors.imu]`: an accelerometer at the task frame, in data-sheet units.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImuSpec {
+    /// A part whose noise density fills `noise` (`adxl355`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub part: Option<AccelerometerPart>,
+    /// Its sample rate, Hz (default: the control rate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_hz: Option<f64>,
+    /// White noise density, µg/√Hz (default: the part's, else 100).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise: Option<f64>,
+    /// The bias at start on every axis, µg (default 0).
+    pub bias: f64,
+    /// Bias random walk, µg/√s (default 0).
+    pub bias_walk: f64,
+}
+
+/// One g, m/s², for data-sheet units.
+const G: f64 = 9.806_65;
+
 /// How the controller is given q̇.
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -107,9 +137,13 @@ pub struct SensorsSpec {
     /// The differences' low-pass cut-off, Hz (default 50).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub observer_cutoff_hz: Option<f64>,
-    /// The seed of the tachometer's noise (default: `noise.seed`).
+    /// The seed of the tachometer's and the accelerometer's noise (default: `noise.seed`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// An accelerometer at the task frame: Ẍ's linear part from it (absent: from the tracker
+    /// or the model, as `task` says).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub imu: Option<ImuSpec>,
 }
 
 impl SensorsSpec {
@@ -201,6 +235,46 @@ impl Scenario {
                 ));
             }
         }
+        let accelerometer = match &s.imu {
+            None => None,
+            Some(i) => {
+                let rate = 1.0 / self.dt();
+                let rate_hz = i.rate_hz.unwrap_or(rate);
+                if !(rate_hz > 0.0 && rate_hz <= rate * (1.0 + 1e-9)) {
+                    return Err(err(
+                        "sensors.imu.rate_hz",
+                        format!(
+                            "must be > 0 and at most the control rate {rate} Hz, got {rate_hz}"
+                        ),
+                    ));
+                }
+                let noise = i.noise.unwrap_or(match i.part {
+                    Some(AccelerometerPart::Adxl355) => 22.5,
+                    None => 100.0,
+                });
+                for (field, v, signed) in [
+                    ("sensors.imu.noise", noise, false),
+                    ("sensors.imu.bias", i.bias, true),
+                    ("sensors.imu.bias_walk", i.bias_walk, false),
+                ] {
+                    if !(v.is_finite() && (signed || v >= 0.0) && v.abs() <= 1e7) {
+                        return Err(err(
+                            field,
+                            format!(
+                                "must be finite, within 10 g{}, got {v}",
+                                if signed { "" } else { " and >= 0" }
+                            ),
+                        ));
+                    }
+                }
+                Some(armloop_plant::Accelerometer {
+                    rate_hz,
+                    noise_density: noise * 1e-6 * G,
+                    bias: i.bias * 1e-6 * G,
+                    bias_walk: i.bias_walk * 1e-6 * G,
+                })
+            }
+        };
         let mut fixed = [0.0; N];
         let counts = counts.map(|c| {
             fixed.copy_from_slice(&c);
@@ -212,6 +286,7 @@ impl Scenario {
             delay: s.delay,
             dt: self.dt(),
             seed: s.seed.unwrap_or(self.noise.seed),
+            accelerometer,
         };
         // The chain's own checks, for anything the above did not name.
         armloop_plant::SensorChain::<N, 1>::new(cfg)
@@ -275,6 +350,7 @@ impl Scenario {
             observer,
             use_qd: !matches!(chain.velocity, Velocity::Drive { .. }),
             task_from_model: s.task == TaskSensing::Model,
+            xdd_measured: chain.accelerometer.is_some(),
         }))
     }
 }
