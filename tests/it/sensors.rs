@@ -232,6 +232,7 @@ fn the_sensor_study_builds_each_point_and_tables_what_it_ran() {
         bits: 17,
         delay: 1,
         observer: "kalman",
+        imu: "none",
         law,
         status,
         rms_last_second: 1.25e-3,

@@ -1,11 +1,13 @@
 //! The sensor study (docs/sensors.md): each law on what an arm measures. For the paper's
 //! 2-link arm (k = 0.6), the Panda and the UR5 with an unknown tool, with the drive's velocity
 //! and a task-space tracker: encoder resolution (12, 14, 17, 20 bits) × delay (0, 1, 2 samples)
-//! × observer (model, kalman, difference) × law (paper, naive, exact), 5 s each. It writes
+//! × observer (model, kalman, difference) × law (paper, naive, exact), and with 17-bit encoders
+//! and the model observer the accelerometers of [`IMUS`] in place of the tracker's Ẍ, 5 s
+//! each. It writes
 //! `sensors.md` (the tables: RMS, settling time, torque noise, safe stops), `sensors.json`
 //! (every point) and `sensors.svg` (RMS against delay, 17-bit encoders).
 use crate::ToolError;
-use armloop_scenario::sensors::{ObserverChoice, SensorsSpec};
+use armloop_scenario::sensors::{AccelerometerPart, ImuSpec, ObserverChoice, SensorsSpec};
 use armloop_scenario::{LawKind, Many, Scenario};
 use armloop_sim::sweep::{run_point, PointResult};
 use serde::Serialize;
@@ -46,6 +48,8 @@ pub struct Point {
     pub delay: u8,
     /// Observer.
     pub observer: &'static str,
+    /// The accelerometer (`none`, or one of [`IMUS`]).
+    pub imu: &'static str,
     /// Law.
     pub law: &'static str,
     /// `ok`, `safe stop`, `diverged` or `off track`.
@@ -57,6 +61,14 @@ pub struct Point {
     /// RMS of the torque's change per tick over the last second, N·m.
     pub tau_noise: f64,
 }
+
+/// The accelerometers of the study's IMU table (17-bit encoders, the model observer): none
+/// (the tracker's Ẍ), the ADXL355, and the ADXL355 with a 5 mg bias walking 100 µg/√s.
+pub const IMUS: [(&str, Option<(f64, f64)>); 3] = [
+    ("none", None),
+    ("adxl355", Some((0.0, 0.0))),
+    ("adxl355, 5 mg bias", Some((5000.0, 100.0))),
+];
 
 /// The variant of `base` at one point of the study.
 pub fn variant(
@@ -83,6 +95,22 @@ pub fn run_all(scenarios: &Path, out: &Path, threads: usize) -> Result<String, T
     let mut todo = Vec::new();
     for (file, _) in CASES {
         let base = Scenario::load(&scenarios.join(file))?;
+        for (imu, spec) in &IMUS[1..] {
+            for delay in DELAYS {
+                for (law, l) in LAWS {
+                    let mut sc = variant(&base, 17, delay, ObserverChoice::Model, l);
+                    if let (Some(s), Some((bias, walk))) = (&mut sc.sensors, spec) {
+                        s.imu = Some(ImuSpec {
+                            part: Some(AccelerometerPart::Adxl355),
+                            bias: *bias,
+                            bias_walk: *walk,
+                            ..Default::default()
+                        });
+                    }
+                    todo.push((file, 17, delay, "model", *imu, law, sc));
+                }
+            }
+        }
         for bits in BITS {
             for delay in DELAYS {
                 for (obs, o) in OBSERVERS {
@@ -92,6 +120,7 @@ pub fn run_all(scenarios: &Path, out: &Path, threads: usize) -> Result<String, T
                             bits,
                             delay,
                             obs,
+                            "none",
                             law,
                             variant(&base, bits, delay, o, l),
                         ));
@@ -109,7 +138,7 @@ pub fn run_all(scenarios: &Path, out: &Path, threads: usize) -> Result<String, T
                     todo.iter()
                         .enumerate()
                         .filter(|(i, _)| i % threads == t)
-                        .map(|(i, p)| (i, run_point(&p.5).map_err(ToolError::from)))
+                        .map(|(i, p)| (i, run_point(&p.6).map_err(ToolError::from)))
                         .collect::<Vec<_>>()
                 })
             })
@@ -128,13 +157,14 @@ pub fn run_all(scenarios: &Path, out: &Path, threads: usize) -> Result<String, T
         });
     }
     let mut points = Vec::new();
-    for ((case, bits, delay, observer, law, _), r) in todo.iter().zip(results) {
+    for ((case, bits, delay, observer, imu, law, _), r) in todo.iter().zip(results) {
         let r = r?;
         points.push(Point {
             case,
             bits: *bits,
             delay: *delay,
             observer,
+            imu,
             law,
             status: r.status,
             rms_last_second: r.rms_last_second,
@@ -164,8 +194,25 @@ fn find<'a>(
     obs: &str,
     law: &str,
 ) -> Option<&'a Point> {
+    find_imu(points, case, bits, delay, obs, "none", law)
+}
+
+fn find_imu<'a>(
+    points: &'a [Point],
+    case: &str,
+    bits: u32,
+    delay: u8,
+    obs: &str,
+    imu: &str,
+    law: &str,
+) -> Option<&'a Point> {
     points.iter().find(|p| {
-        p.case == case && p.bits == bits && p.delay == delay && p.observer == obs && p.law == law
+        p.case == case
+            && p.bits == bits
+            && p.delay == delay
+            && p.observer == obs
+            && p.imu == imu
+            && p.law == law
     })
 }
 
@@ -225,6 +272,32 @@ pub fn markdown(points: &[Point]) -> String {
                 let noise = col(&|p| format!("{:.1e}", p.tau_noise));
                 let _ = writeln!(s, "| {delay} | {o} | {settling} | {noise} |");
             }
+        }
+        let _ = writeln!(
+            s,
+            "\n{title}, 17-bit encoders, the model observer: RMS [m] with the tracker's Ẍ or an \
+             accelerometer's (paper / naive / exact)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| delay | {} |\n|---|---|---|---|",
+            IMUS.iter().map(|(i, _)| *i).collect::<Vec<_>>().join(" | ")
+        );
+        for delay in DELAYS {
+            let cells: Vec<String> = IMUS
+                .iter()
+                .map(|(imu, _)| {
+                    LAWS.iter()
+                        .map(|(l, _)| {
+                            cell(find_imu(points, case, 17, delay, "model", imu, l), &|p| {
+                                format!("{:.1e}", p.rms_last_second)
+                            })
+                        })
+                        .collect::<Vec<_>>()
+                        .join(" / ")
+                })
+                .collect();
+            let _ = writeln!(s, "| {delay} | {} |", cells.join(" | "));
         }
         let stops = points
             .iter()
