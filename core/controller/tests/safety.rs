@@ -197,15 +197,19 @@ fn limits_latch_the_safe_stop_until_an_explicit_rearm() {
 
 /// The command sequence of a sampled loop whose error obeys eₖ = (1 − g) eₖ₋₁, scaled into
 /// N·m, plus optional white noise (a seeded LCG).
-fn loop_commands(g: f64, ticks: usize, noise: f64) -> Vec<V2> {
-    let mut e = 1.0;
-    let mut seed = 12345u64;
-    let mut rnd = || {
+/// A deterministic uniform generator on [−½, ½) (a 64-bit LCG), for the commands' noise.
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
         seed = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
+    }
+}
+
+fn loop_commands(g: f64, ticks: usize, noise: f64) -> Vec<V2> {
+    let mut e = 1.0;
+    let mut rnd = uniform(12345);
     (0..ticks)
         .map(|_| {
             e *= 1.0 - g;
@@ -249,13 +253,7 @@ fn the_reflex_trips_on_a_diverging_loop_and_not_on_a_stable_one() {
 /// ringing is at a quarter (d = 1) or a sixth and half (d = 2) of the rate.
 fn delayed_loop_commands(g: f64, delay: usize, ticks: usize, noise: f64) -> Vec<V2> {
     let mut c = vec![1.0; delay + 1];
-    let mut seed = 777u64;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
+    let mut rnd = uniform(777);
     for k in delay + 1..ticks {
         let next = ((1.0 - g) * c[k - 1 - delay] + 0.01 * rnd()).clamp(-5.0, 5.0);
         c.push(next);
