@@ -93,11 +93,7 @@ fn non_finite_and_over_limit_commands_are_rejected_and_the_last_torque_held() {
 
 #[test]
 fn every_step_stays_within_the_rate_limit_and_the_torque_within_its_limit() {
-    // Without the reflex, which would take this full-torque 50 Hz square wave for a ringing
-    // loop (its increments flip sign every 10 samples) and stop the arm.
-    let mut c = SafetyConfig::new(limits(), 1e-3, V2::new(20.0, 10.0));
-    c.reflex = None;
-    let s = Safety::try_new(c).unwrap();
+    let s = layer();
     let mut st = SafetyState::new();
     let mut last = s.process(&mut st, &Z, &Z, &Z, Some(&Z)).tau;
     // A square wave of ±limit: every step wants 200 / 100 N·m and gets 10 / 5.
@@ -277,6 +273,25 @@ fn the_reflex_trips_on_a_loop_ringing_through_a_delay_and_not_on_a_stable_one() 
             );
         }
     }
+    // Legitimate bang-bang commands: full-torque steps every 100 and every 10 samples (a
+    // pick-and-place's switching, 5–50 Hz), and a fast full-torque sine (10 Hz): the lags up
+    // to 3 see no sign flip at their distance, so none of them trips.
+    for half in [100usize, 10] {
+        let square: Vec<V2> = (0..5000)
+            .map(|k| {
+                let s = if (k / half) % 2 == 0 { 1.0 } else { -1.0 };
+                V2::new(100.0 * s, 50.0 * s)
+            })
+            .collect();
+        assert_eq!(trips(&square), None, "square wave, half period {half}");
+    }
+    let sine: Vec<V2> = (0..5000)
+        .map(|k| {
+            let s = (2.0 * std::f64::consts::PI * 10.0 * k as f64 * 1e-3).sin();
+            V2::new(100.0 * s, 50.0 * s)
+        })
+        .collect();
+    assert_eq!(trips(&sine), None, "10 Hz sine");
 }
 
 #[test]
