@@ -29,6 +29,9 @@ pub(crate) struct SimArgs {
     /// current directory; default output out/sensors; docs/sensors.md).
     #[arg(long, conflicts_with_all = ["paper", "scenario", "estimator_study"])]
     sensor_study: bool,
+    /// With --sensor-study: each case on MuJoCo as well (a build with the `mujoco` feature).
+    #[arg(long, requires = "sensor_study")]
+    mujoco: bool,
 }
 
 const PAPER_BASE: &str = include_str!("../../scenarios/paper.toml");
@@ -41,12 +44,13 @@ pub(crate) fn run(a: SimArgs) -> Result<(), CliError> {
         paper,
         estimator_study: study,
         sensor_study,
+        mujoco,
     } = a;
     if study {
         return estimator_study(out.as_deref());
     }
     if sensor_study {
-        return sensor_study_run(out.as_deref());
+        return sensor_study_run(out.as_deref(), mujoco);
     }
     let sc = match (&scenario, paper) {
         (Some(p), _) => super::load(p)?,
@@ -178,13 +182,19 @@ fn estimator_study(out: Option<&Path>) -> Result<(), CliError> {
     Ok(())
 }
 
-fn sensor_study_run(out: Option<&Path>) -> Result<(), CliError> {
+fn sensor_study_run(out: Option<&Path>, mujoco: bool) -> Result<(), CliError> {
     let dir = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("out").join("sensors"));
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let table = armloop_tools::sensor_study::run_all(Path::new("scenarios"), &dir, threads)
-        .map_err(CliError::failed)?;
+    let table = armloop_tools::sensor_study::run_all(Path::new("scenarios"), &dir, threads, mujoco)
+        .map_err(|e| match e {
+            // A scenario the study cannot run (a build without MuJoCo, say) is bad input.
+            armloop_tools::ToolError::Scenario(_) | armloop_tools::ToolError::ScenarioIn { .. } => {
+                CliError::input(e)
+            }
+            e => CliError::failed(e),
+        })?;
     print!("{table}");
     println!(
         "wrote {0}/sensors.md, {0}/sensors.json, {0}/sensors.svg",

@@ -250,3 +250,22 @@ fn the_sensor_study_builds_each_point_and_tables_what_it_ran() {
     );
     assert!(md.contains("did not end ok: 1 of 2."), "{md}");
 }
+
+#[cfg(not(feature = "mujoco"))]
+#[test]
+fn the_sensor_study_on_mujoco_without_the_feature_is_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let (code, stdout, err) = armloop(&[
+        "sim",
+        "--sensor-study",
+        "--mujoco",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{stdout}{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("plant.kind"), "{err}");
+    // Refused before any point ran: nothing was written.
+    assert!(!out.join("sensors.md").exists());
+}

@@ -67,6 +67,21 @@ pub struct PlantSpec {
 }
 
 impl Scenario {
+    /// The same scenario on MuJoCo with its default model (the arm's URDF, or the 2-link
+    /// arm's MJCF) and the other `[plant]` fields at their defaults, checked as a file's would
+    /// be: what a study runs to compare the plants.
+    pub fn on_mujoco(&self) -> Result<Scenario, ScenarioError> {
+        let mut sc = self.clone();
+        sc.plant = PlantSpec {
+            kind: PlantKind::Mujoco,
+            ..PlantSpec::default()
+        };
+        sc.plant_model = None;
+        sc.load_plant()?;
+        sc.validate()?;
+        Ok(sc)
+    }
+
     /// Reads the MuJoCo plant's model (`plant.kind = "mujoco"`), and refuses MuJoCo fields on
     /// the built-in plant.
     pub(crate) fn load_plant(&mut self) -> Result<(), ScenarioError> {

@@ -20,6 +20,17 @@ pub const CASES: [(&str, &str); 3] = [
     ("panda-tool.toml", "Panda, unknown tool"),
     ("ur5-tool.toml", "UR5, unknown tool"),
 ];
+/// The cases again on MuJoCo (`--mujoco`: a build with the `mujoco` feature), by the same
+/// files.
+pub const MUJOCO_CASES: [(&str, &str); 3] = [
+    ("default.toml on MuJoCo", "2-link, k = 0.6, on MuJoCo"),
+    (
+        "panda-tool.toml on MuJoCo",
+        "Panda, unknown tool, on MuJoCo",
+    ),
+    ("ur5-tool.toml on MuJoCo", "UR5, unknown tool, on MuJoCo"),
+];
+
 /// Encoder resolutions, bits.
 pub const BITS: [u32; 4] = [12, 14, 17, 20];
 /// Delays, samples.
@@ -89,12 +100,30 @@ pub fn variant(
     sc
 }
 
-/// Runs every point of the study on `threads` threads (the cases' files in `scenarios`) and
-/// writes its files into `out`; returns the Markdown it wrote.
-pub fn run_all(scenarios: &Path, out: &Path, threads: usize) -> Result<String, ToolError> {
+/// Runs every point of the study on `threads` threads (the cases' files in `scenarios`; with
+/// `mujoco`, each case on MuJoCo as well) and writes its files into `out`; returns the
+/// Markdown it wrote.
+pub fn run_all(
+    scenarios: &Path,
+    out: &Path,
+    threads: usize,
+    mujoco: bool,
+) -> Result<String, ToolError> {
     let mut todo = Vec::new();
+    let mut cases = Vec::new();
     for (file, _) in CASES {
-        let base = Scenario::load(&scenarios.join(file))?;
+        cases.push((file, Scenario::load(&scenarios.join(file))?));
+    }
+    if mujoco {
+        for (i, (name, _)) in MUJOCO_CASES.iter().enumerate() {
+            let on = cases[i].1.on_mujoco()?;
+            // Before any point runs: a build without MuJoCo, or a model it refuses, is bad
+            // input now rather than an error after the built-in plant's points.
+            armloop_sim::check_plant(&on)?;
+            cases.push((name, on));
+        }
+    }
+    for (file, base) in cases {
         for (imu, spec) in &IMUS[1..] {
             for delay in DELAYS {
                 for (law, l) in LAWS {
@@ -218,13 +247,19 @@ fn find_imu<'a>(
 
 /// The study's tables.
 pub fn markdown(points: &[Point]) -> String {
+    let on_mujoco = points.iter().any(|p| p.case.ends_with("on MuJoCo"));
+    let cases: Vec<(&str, &str)> = if on_mujoco {
+        CASES.iter().chain(MUJOCO_CASES.iter()).copied().collect()
+    } else {
+        CASES.to_vec()
+    };
     let mut s = String::new();
     let cell = |p: Option<&Point>, f: &dyn Fn(&Point) -> String| match p {
         Some(p) if p.status == "ok" => f(p),
         Some(p) => p.status.replace("safe stop", "stop"),
         None => "—".into(),
     };
-    for (case, title) in CASES {
+    for (case, title) in cases {
         let _ = writeln!(
             s,
             "\n{title}: RMS over the last second [m] (paper / naive / exact)\n"
