@@ -196,3 +196,48 @@ fn the_test_motion_is_not_trivial() {
     eprintln!("true q̇ RMS {:.3} rad/s, q̈ RMS {:.3} rad/s²", rms(1), rms(2));
     assert!(rms(1) > 0.3 && rms(2) > 2.0);
 }
+
+#[test]
+fn a_non_finite_reading_is_refused_without_poisoning_the_state() {
+    for kind in [
+        ObserverKind::Difference,
+        ObserverKind::Kalman,
+        ObserverKind::Model,
+    ] {
+        let obs = Observer::try_new(config::<f64>(kind, 1)).unwrap();
+        let arm = TwoLink::<f64>::paper();
+        let inputs =
+            |q: &V2, qd: &V2, _: usize| arm.forward_dynamics(q, qd, &arm.gravity(q)).unwrap();
+        let (mut clean, mut glitched) = (ObserverState::default(), ObserverState::default());
+        let reading = |k: usize| JointReading {
+            q: V2::new(0.4 + 1e-4 * k as f64, 1.0),
+            qd: None,
+        };
+        for k in 0..100 {
+            let a = obs.process(&mut clean, &reading(k), inputs);
+            let b = if k == 50 {
+                let bad = JointReading {
+                    q: V2::new(f64::NAN, 1.0),
+                    qd: None,
+                };
+                let e = obs.process(&mut glitched, &bad, inputs);
+                assert!(e.q[0].is_nan() && e.qdd[1].is_nan(), "{kind:?}");
+                // The glitch took the sample's place: the next good reading goes on from the
+                // state before it.
+                continue;
+            } else {
+                obs.process(&mut glitched, &reading(k), inputs)
+            };
+            assert!(
+                b.q.iter()
+                    .chain(b.qd.iter())
+                    .chain(b.qdd.iter())
+                    .all(|x| x.is_finite()),
+                "{kind:?} at {k}"
+            );
+            if k < 50 {
+                assert_eq!(a, b, "{kind:?} at {k}");
+            }
+        }
+    }
+}

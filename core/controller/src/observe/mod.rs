@@ -164,6 +164,19 @@ impl<T: Real> Observer<T> {
         reading: &JointReading<T, N>,
         inputs: impl FnMut(&SVector<T, N>, &SVector<T, N>, usize) -> SVector<T, N>,
     ) -> JointEstimate<T, N> {
+        // A non-finite reading (a driver's glitch) must not poison the state for good: it is
+        // not taken in, and the estimate it gives is non-finite, so that the controller falls
+        // back for this sample (`Flags::NON_FINITE_INPUT`) and goes on with the next reading.
+        let finite = reading.q.iter().all(|x| x.is_finite())
+            && reading.qd.is_none_or(|qd| qd.iter().all(|x| x.is_finite()));
+        if !finite {
+            let nan = SVector::repeat(T::lit(f64::NAN));
+            return JointEstimate {
+                q: nan,
+                qd: nan,
+                qdd: nan,
+            };
+        }
         match self.config.kind {
             ObserverKind::Difference => self.difference.process(&mut s.difference, reading),
             ObserverKind::Kalman => {
