@@ -145,19 +145,30 @@ impl<T: Real> Placement<T> {
 
     /// An inertia about the child frame's origin, about the parent's:
     /// I_o' = R I_o Rᵀ − \[a\]×\[p\]× − \[p\]×\[a\]× − m \[p\]×², a = R h, with
-    /// \[a\]×\[p\]× = p aᵀ − (a·p) I written as outer products.
+    /// \[a\]×\[p\]× = p aᵀ − (a·p) I written as outer products. The result is symmetric, so
+    /// only its upper triangle is computed (R I_o first, then six rows of it times Rᵀ), and
+    /// mirrored.
     #[inline]
     pub fn act_inertia(&self, i: &Inertia<T>) -> Inertia<T> {
-        let a = self.rot * i.h;
+        let r = &self.rot;
+        let a = r * i.h;
         let p = &self.pos;
         let m = i.mass;
         let diag = (a.dot(p) * T::lit(2.0)) + p.norm_squared() * m;
-        let mut rot = self.rot * i.rot * self.rot.transpose();
-        for r in 0..3 {
-            for c in 0..3 {
-                rot[(r, c)] -= p[r] * a[c] + a[r] * p[c] + m * p[r] * p[c];
+        let ri = r * i.rot;
+        let mut rot = Mat3::zeros();
+        for row in 0..3 {
+            for col in row..3 {
+                let mut x = ri[(row, 0)] * r[(col, 0)]
+                    + ri[(row, 1)] * r[(col, 1)]
+                    + ri[(row, 2)] * r[(col, 2)];
+                x -= p[row] * a[col] + a[row] * p[col] + m * p[row] * p[col];
+                if row == col {
+                    x += diag;
+                }
+                rot[(row, col)] = x;
+                rot[(col, row)] = x;
             }
-            rot[(r, r)] += diag;
         }
         Inertia {
             mass: m,

@@ -172,7 +172,7 @@ impl<T: Real, const N: usize, const D: usize> SerialArm<T, N, D> for Chain<T, N>
             x: task_point(&tip),
             jacobian: task_rows(&self.jacobian_from(&world, &tip.pos)),
             jdot_qdot: task_rows(&jdqd),
-            mass: self.crba_on(&local),
+            mass: self.crba_world(&world),
             bias: pass.tau,
         }
     }
