@@ -5,6 +5,7 @@
 
 mod arm;
 pub mod chain;
+mod cholesky;
 mod integrator;
 mod measurement;
 pub mod msg;
@@ -19,6 +20,7 @@ pub use arm::{
     ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics, ToolKinematics, ToolTerms,
 };
 pub use chain::{Chain, ChainData, ChainError, FrameSpec, JointKind, JointSpec, Limits};
+pub use cholesky::cholesky_solve;
 pub use integrator::{rk4_step, JointState};
 pub use measurement::{Measurement, ReplayInput};
 pub use real::Real;

@@ -1,5 +1,5 @@
-//! Forward dynamics for the plant: q̈ = M⁻¹ (τ − h) by a Cholesky solve of M from CRBA, with h
-//! from RNEA. For the arms armloop targets (N ≤ 8) this costs about as much as ABA and reuses
+//! Forward dynamics for the plant: q̈ = M⁻¹ (τ − h) by a Cholesky solve
+//! ([`cholesky_solve`](crate::cholesky_solve)) of M from CRBA, with h from RNEA. For the arms armloop targets (N ≤ 8) this costs about as much as ABA and reuses
 //! the two algorithms that the controller already needs; M is never inverted.
 use super::Chain;
 use crate::Real;
@@ -16,6 +16,6 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let local = self.local_placements(q);
         let m = self.crba_on(&local);
         let h = self.rnea_on(&local, qd, &SVector::zeros(), true).tau;
-        m.cholesky().map(|c| c.solve(&(tau - h)))
+        crate::cholesky_solve(&m, &(tau - h))
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! Gravity enters as a base acceleration of −g, so the same pass gives G(q) at q̇ = q̈ = 0 and
 //! h(q, q̇) = C(q, q̇) q̇ + G(q) + D q̇ at q̈ = 0.
-use super::Chain;
+use super::{Chain, JointKind};
 use crate::spatial::{Force, Motion, Placement};
 use crate::Real;
 use nalgebra::SVector;
@@ -41,21 +41,43 @@ impl<T: Real, const N: usize> Chain<T, N> {
             ang: crate::spatial::Vec3::zeros(),
         };
         for i in 0..N {
-            let s = self.subspace(i);
-            let vj = s.scale(qd[i]);
-            v = local[i].act_inv_motion(&v).add(&vj);
-            a = local[i]
-                .act_inv_motion(&a)
-                .add(&s.scale(qdd[i]))
-                .add(&v.cross(&vj));
-            let inertia = &self.links()[i].inertia;
+            let l = &self.links()[i];
+            let (vp, ap) = (local[i].act_inv_motion(&v), local[i].act_inv_motion(&a));
+            if l.kind == JointKind::Revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+                // About ±z (every Panda joint, half the UR5's): S = (0, ±e_z), so S q̇ adds to
+                // one entry and v × S q̇ is two products per part.
+                let w = l.axis[2] * qd[i];
+                v = vp;
+                v.ang[2] += w;
+                a = ap;
+                a.ang[2] += l.axis[2] * qdd[i];
+                a.lin[0] += v.lin[1] * w;
+                a.lin[1] -= v.lin[0] * w;
+                a.ang[0] += v.ang[1] * w;
+                a.ang[1] -= v.ang[0] * w;
+            } else {
+                let s = self.subspace(i);
+                let vj = s.scale(qd[i]);
+                v = vp.add(&vj);
+                a = ap.add(&s.scale(qdd[i])).add(&v.cross(&vj));
+            }
+            let inertia = &l.inertia;
             f[i] = inertia
                 .mul_motion(&a)
                 .add(&v.cross_force(&inertia.mul_motion(&v)));
         }
         let mut tau = SVector::<T, N>::zeros();
         for i in (0..N).rev() {
-            tau[i] = self.subspace(i).dot(&f[i]) + self.links()[i].damping * qd[i];
+            let l = &self.links()[i];
+            let st = if l.kind == JointKind::Revolute
+                && l.axis[0] == T::zero()
+                && l.axis[1] == T::zero()
+            {
+                l.axis[2] * f[i].ang[2]
+            } else {
+                self.subspace(i).dot(&f[i])
+            };
+            tau[i] = st + l.damping * qd[i];
             if i > 0 {
                 let up = local[i].act_force(&f[i]);
                 f[i - 1] = f[i - 1].add(&up);
