@@ -202,8 +202,8 @@ where
     }
 }
 
-/// Energy over 10 s with τ = 0 (RK4, h = 1 ms); returns the largest relative drift.
-fn energy_drift<A: Dynamics<f64, N>, const N: usize>(arm: &A, q0: SVector<f64, N>) -> f64 {
+/// Energy over 10 s with τ = 0 (RK4, step h); returns the largest relative drift.
+fn energy_drift<A: Dynamics<f64, N>, const N: usize>(arm: &A, q0: SVector<f64, N>, h: f64) -> f64 {
     let mut s = armloop_shared::JointState {
         q: q0,
         qd: SVector::from_fn(|i, _| 0.3 * (i as f64 + 1.0).sin()),
@@ -211,8 +211,8 @@ fn energy_drift<A: Dynamics<f64, N>, const N: usize>(arm: &A, q0: SVector<f64, N
     let tau = SVector::zeros();
     let e0 = arm.energy(&s.q, &s.qd);
     let mut worst: f64 = 0.0;
-    for _ in 0..10_000 {
-        s = armloop_shared::rk4_step(arm, &s, &tau, 1e-3).expect("finite");
+    for _ in 0..(10.0 / h).round() as usize {
+        s = armloop_shared::rk4_step(arm, &s, &tau, h).expect("finite");
         worst = worst.max((arm.energy(&s.q, &s.qd) - e0).abs());
     }
     worst / e0.abs().max(1.0)
@@ -309,15 +309,25 @@ fn the_f32_chain_agrees_with_f64() {
 
 #[test]
 fn energy_is_conserved_without_torque() {
-    let drift2 = energy_drift(&two_link_chain(), SVector::<f64, 2>::new(0.3, 1.2));
-    let drift6 = energy_drift(&ur5(), SVector::<f64, 6>::from_fn(|i, _| 0.2 * i as f64));
-    let drift7 = energy_drift(
-        &panda(),
-        SVector::<f64, 7>::from_fn(|i, _| 0.1 * i as f64 - 0.3),
-    );
-    println!("relative energy drift over 10 s (RK4, 1 ms): 2-link {drift2:.1e}, UR5 {drift6:.1e}, Panda {drift7:.1e}");
-    for (name, d) in [("2-link", drift2), ("UR5", drift6), ("Panda", drift7)] {
-        assert!(d < 1e-5, "{name}: energy drift {d:e}");
+    // At 1 ms, one RK4 step per control period, and at the plant's default substep (0.5 ms:
+    // 8.9e-8 on the Panda, whose free swing is chaotic, so the worst drift moves by a few
+    // times with the last bits of the arithmetic; the bound leaves room for that).
+    let plant = 1e-3 / f64::from(armloop_plant::PlantConfig::default().substeps);
+    for (h, bound) in [(1e-3, 1e-5), (plant, 5e-7)] {
+        let drift2 = energy_drift(&two_link_chain(), SVector::<f64, 2>::new(0.3, 1.2), h);
+        let drift6 = energy_drift(&ur5(), SVector::<f64, 6>::from_fn(|i, _| 0.2 * i as f64), h);
+        let drift7 = energy_drift(
+            &panda(),
+            SVector::<f64, 7>::from_fn(|i, _| 0.1 * i as f64 - 0.3),
+            h,
+        );
+        println!(
+            "relative energy drift over 10 s (RK4, {} ms): 2-link {drift2:.1e}, UR5 {drift6:.1e}, Panda {drift7:.1e}",
+            h * 1e3
+        );
+        for (name, d) in [("2-link", drift2), ("UR5", drift6), ("Panda", drift7)] {
+            assert!(d < bound, "{name}: energy drift {d:e} at h = {h}");
+        }
     }
 }
 
@@ -331,6 +341,7 @@ fn damping_dissipates() {
     let drift = energy_drift(
         &arm,
         SVector::<f64, 7>::from_fn(|i, _| 0.1 * i as f64 - 0.3),
+        1e-3,
     );
     assert!(drift > 1e-4, "a damped arm loses energy: {drift:e}");
 }

@@ -16,11 +16,11 @@ pub struct PlantConfig {
 }
 
 impl Default for PlantConfig {
-    /// 1 kHz control, 10 RK4 substeps, divergence above 1 000 rad/s.
+    /// 1 kHz control, 2 RK4 substeps of 0.5 ms, divergence above 1 000 rad/s.
     fn default() -> Self {
         Self {
             dt: 1e-3,
-            substeps: 10,
+            substeps: 2,
             qd_limit: 1e3,
         }
     }

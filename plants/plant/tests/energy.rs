@@ -20,8 +20,9 @@ fn drift_over(arm: &TwoLink<f64>, seconds: f64, h: f64) -> (f64, f64) {
 
 #[test]
 fn energy_is_conserved_without_torque_or_friction() {
-    // The plant's default step: 1 kHz control with 10 RK4 substeps, h = 0.1 ms.
-    let (e0, worst) = drift_over(&TwoLink::paper(), 10.0, 1e-4);
+    // The plant's default step: 1 kHz control with 2 RK4 substeps, h = 0.5 ms.
+    let h = 1e-3 / f64::from(armloop_plant::PlantConfig::default().substeps);
+    let (e0, worst) = drift_over(&TwoLink::paper(), 10.0, h);
     let rel = worst / e0.abs();
     println!("energy drift over 10 s: {worst:.3e} J of {e0:.3} J ({rel:.3e} relative)");
     assert!(rel < 1e-9, "energy drift {worst:e} J ({rel:e} relative)");
@@ -29,7 +30,7 @@ fn energy_is_conserved_without_torque_or_friction() {
 
 #[test]
 fn a_coarser_step_drifts_more_so_the_check_can_see_integration_error() {
-    let (_, fine) = drift_over(&TwoLink::paper(), 2.0, 1e-4);
+    let (_, fine) = drift_over(&TwoLink::paper(), 2.0, 5e-4);
     let (_, coarse) = drift_over(&TwoLink::paper(), 2.0, 1e-2);
     assert!(coarse > 100.0 * fine, "coarse {coarse:e} vs fine {fine:e}");
 }

@@ -393,7 +393,7 @@ fn default_hz() -> f64 {
     1000.0
 }
 fn default_substeps() -> u32 {
-    10
+    2
 }
 impl Default for Rates {
     fn default() -> Self {
