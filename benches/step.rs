@@ -1,4 +1,4 @@
-//! Benchmarks of the hot path, per arm and precision: FK + J, RNEA (h), CRBA (M), one
+//! Benchmarks of the hot path, per arm and precision: FK + J, RNEA (τ and h), CRBA (M), one
 //! controller step for each law, and one plant step (one control period: the scenario's RK4
 //! substeps and a sensor reading).
 //!
@@ -12,10 +12,11 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use std::hint::black_box;
 use std::path::Path;
 
-const ARMS: [(&str, &str); 3] = [
+const ARMS: [(&str, &str); 4] = [
     ("two_link", "scenarios/default.toml"),
     ("ur5", "scenarios/ur5-position.toml"),
     ("panda", "scenarios/panda-circle.toml"),
+    ("ur5_pose", "scenarios/ur5-pose.toml"),
 ];
 
 fn load(path: &str) -> Scenario {
@@ -115,6 +116,13 @@ fn model<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
             ))
         })
     });
+    c.bench_function(&format!("rnea/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            let m = &meas[i];
+            black_box(arm.inverse_dynamics(black_box(&m.q), black_box(&m.qd), black_box(&m.qdd)))
+        })
+    });
     c.bench_function(&format!("rnea_bias/{name}/{precision}"), |b| {
         b.iter(|| {
             i = (i + 1) % meas.len();
@@ -126,6 +134,13 @@ fn model<T: Real, A: ArmModel<N, D>, const N: usize, const D: usize>(
         b.iter(|| {
             i = (i + 1) % meas.len();
             black_box(arm.mass_matrix(black_box(&meas[i].q)))
+        })
+    });
+    c.bench_function(&format!("forward_dynamics/{name}/{precision}"), |b| {
+        b.iter(|| {
+            i = (i + 1) % meas.len();
+            let m = &meas[i];
+            black_box(arm.forward_dynamics(black_box(&m.q), black_box(&m.qd), black_box(&m.tau)))
         })
     });
     c.bench_function(&format!("terms/{name}/{precision}"), |b| {

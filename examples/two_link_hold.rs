@@ -2,7 +2,7 @@
 //!
 //! The controller is eq. 19 with the paper's Jacobian error Ĵ = (1 − k) J, k = 0.6, and the
 //! relaxation λ = 1 − k_max = 0.1 that keeps it stable for every k ≤ 0.9; the plant is the
-//! simulated arm of `armloop-plant` (RK4, 10 substeps, 1 kHz). The arm starts at rest on the
+//! simulated arm of `armloop-plant` (RK4, 2 substeps, 1 kHz). The arm starts at rest on the
 //! hold point with no torque applied yet, so the first sample measures it falling: the law
 //! catches it and brings it back. After 1 s the example prints the largest and the final
 //! position error, and exits with 1 unless the final error is below 0.1 mm.

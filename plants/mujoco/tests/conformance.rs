@@ -117,7 +117,13 @@ where
     };
     let mut mj = MujocoArm::<N, D>::new(&cfg, 1e-3, &q0, Noise::default()).unwrap();
     let g0 = chain.gravity(&q0);
-    let mut plant = Plant::new(chain, PlantConfig::default(), q0, Noise::default());
+    // 10 substeps of 0.1 ms rather than the plant's default 2 of 0.5 ms: the reference
+    // should be far finer than MuJoCo's 1 ms step, which is what this run measures.
+    let fine = PlantConfig {
+        substeps: 10,
+        ..PlantConfig::default()
+    };
+    let mut plant = Plant::new(chain, fine, q0, Noise::default());
     for k in 0..1000 {
         let t = k as f64 * 1e-3;
         let tau = SVector::<f64, N>::from_fn(|i, _| {
