@@ -22,7 +22,7 @@ pub fn cholesky_solve<T: Real, const N: usize>(
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
-        if !(d > T::zero()) {
+        if !(d.is_finite() && d > T::zero()) {
             return None;
         }
         let djj = d.sqrt();
