@@ -2,7 +2,8 @@
 # armloop against Pinocchio, side by side in one sitting: builds Pinocchio's C++ bench
 # (benches/pinocchio/bench.cpp) from the pip package's headers at -O3, runs it interleaved with
 # armloop's criterion benches on the same inputs, and prints the ratio table of README
-# ("Speed against Pinocchio"). Not part of `cargo test`; it takes about 10 minutes.
+# ("Speed against Pinocchio"). Not part of `cargo test`; about 4 minutes for 3 rounds, and 2
+# more the first time, to build Pinocchio's side.
 #
 #   bash scripts/pinocchio-bench.sh [rounds]      (3 rounds by default)
 #
@@ -15,11 +16,12 @@ rounds=${1:-3}
 out=target/pinocchio-bench
 mkdir -p "$out"
 
-python3 -c 'import pinocchio' 2>/dev/null || pip install -q pin==4.1.0
+python3 -c 'import pinocchio' 2>/dev/null || python3 -m pip install -q pin==4.1.0
 prefix=$(python3 -c 'import cmeel, os; print(os.path.join(os.path.dirname(cmeel.__file__), "..", "cmeel.prefix"))' 2>/dev/null ||
   python3 -c 'import pinocchio, os; print(os.path.abspath(os.path.join(os.path.dirname(pinocchio.__file__), "../../../..")))')
 prefix=$(cd "$prefix" && pwd)
 if [ ! -d /usr/include/eigen3 ] || [ ! -f /usr/include/urdf_model/model.h ]; then
+  # As root (CI, this VM); otherwise install libeigen3-dev and liburdfdom-headers-dev first.
   apt-get update -qq && apt-get install -y -qq libeigen3-dev liburdfdom-headers-dev >/dev/null
 fi
 bin=$out/bench
@@ -40,10 +42,15 @@ target/release/armloop sim scenarios/panda-circle.toml --out "$out/panda" >/dev/
 target/release/armloop sim scenarios/ur5-pose.toml --out "$out/ur5_pose" >/dev/null
 
 filter='^(baseline/2x_sincos/f64|(kinematics|rnea|rnea_bias|crba_mass)/(panda|ur5_pose)/f64|controller_step/(panda|ur5_pose)/paper/f64|plant_step/panda/f64)$'
-cargo bench -p armloop-bench --bench step --no-run -q 2>/dev/null
+cargo bench -p armloop-bench --bench step --no-run -q
 for r in $(seq 1 "$rounds"); do
   echo "round $r of $rounds" >&2
-  cargo bench -p armloop-bench --bench step -q -- "$filter" --warm-up-time 1 --measurement-time 3 --noplot >/dev/null 2>&1
+  rm -f "$out/rust.$r" "$out/pin.$r"
+  if ! cargo bench -p armloop-bench --bench step -q -- "$filter" --warm-up-time 1 \
+    --measurement-time 3 --noplot >"$out/criterion.log" 2>&1; then
+    tail -n 20 "$out/criterion.log" >&2
+    exit 1
+  fi
   for arm in panda ur5_pose; do
     d=target/criterion
     python3 - "$d" "$arm" >>"$out/rust.$r" <<'PY'
@@ -59,7 +66,6 @@ for key, dirname in names.items():
     print(arm, key, json.load(open(p))["median"]["point_estimate"])
 PY
   done
-  rm -f "$out/pin.$r"
   "$bin" robots/panda/panda.urdf panda_link0 panda_hand "$out/panda/log.csv" 6 \
     panda_finger_joint1 panda_finger_joint2 | sed 's/^/panda /' >>"$out/pin.$r"
   "$bin" robots/ur5/ur5_robot.urdf base_link ee_link "$out/ur5_pose/log.csv" 6 | sed 's/^/ur5_pose /' >>"$out/pin.$r"

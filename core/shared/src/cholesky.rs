@@ -1,5 +1,5 @@
 //! The Cholesky solve of a small symmetric positive-definite system, A x = b, on the lower
-//! triangle only and in place on the stack: A = L Lᵀ column by column (Cholesky–Banachiewicz),
+//! triangle only and in place on the stack: A = L Lᵀ column by column (Cholesky–Crout),
 //! then the two triangular solves.
 //!
 //! nalgebra's `Cholesky` does the same work through a general column-oriented kernel that
