@@ -1,6 +1,6 @@
 //! The guarded inverse of Ĵ.
 use crate::{ConfigError, Field};
-use armloop_shared::{Real, SMatrix, SVector};
+use armloop_shared::{Llt, Real, SMatrix, SVector};
 
 /// Solves Ĵ y = r, switching to a damped least-squares inverse near a singularity.
 ///
@@ -148,17 +148,20 @@ impl<T: Real> GuardedInverse<T> {
         // Wide: G = ĴĴᵀ (D × D). h² = det G / (block scale), compared squared (no sqrt when
         // regular).
         let jt = j.transpose();
-        let g = j * jt;
-        let diag = block_scale(&g);
-        let chol = g.cholesky();
-        let det = chol.as_ref().map_or(T::zero(), |c| {
-            let l = c.l_dirty();
-            let mut d = T::one();
-            for i in 0..D {
-                d *= l[(i, i)] * l[(i, i)];
+        // The lower triangle of G only: the factor reads no more.
+        let mut g = SMatrix::<T, D, D>::zeros();
+        for a in 0..D {
+            for b in 0..=a {
+                let mut x = T::zero();
+                for k in 0..N {
+                    x += j[(a, k)] * j[(b, k)];
+                }
+                g[(a, b)] = x;
             }
-            d
-        });
+        }
+        let diag = block_scale(&g);
+        let chol = Llt::new(&g);
+        let det = chol.as_ref().map_or(T::zero(), Llt::determinant);
         let r2 = self.ratio_min * self.ratio_min;
         let regular = diag > T::zero() && det >= r2 * diag;
         let factor = if regular {
@@ -172,7 +175,7 @@ impl<T: Real> GuardedInverse<T> {
             let fade = T::one() - (h / self.ratio_min).min(T::one());
             let s2 = j.norm_squared() / T::lit(D as f64);
             let mu2 = self.damping * self.damping * s2 * fade * fade;
-            (g + SMatrix::<T, D, D>::identity() * mu2).cholesky()
+            Llt::new(&(g + SMatrix::<T, D, D>::identity() * mu2))
         };
         match factor {
             Some(c) => {
@@ -214,7 +217,7 @@ impl<T: Real> GuardedInverse<T> {
         let mu2 = self.damping * self.damping * s2 * fade * fade;
         let jt = j.transpose();
         let a = j * jt + SMatrix::<T, N, N>::identity() * mu2;
-        match a.cholesky() {
+        match Llt::new(&a) {
             Some(c) => (jt * c.solve(r), true),
             None => (SVector::zeros(), true),
         }

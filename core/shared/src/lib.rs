@@ -20,7 +20,7 @@ pub use arm::{
     ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics, ToolKinematics, ToolTerms,
 };
 pub use chain::{Chain, ChainData, ChainError, FrameSpec, JointKind, JointSpec, Limits};
-pub use cholesky::cholesky_solve;
+pub use cholesky::{cholesky_solve, Llt};
 pub use integrator::{rk4_step, JointState};
 pub use measurement::{Measurement, ReplayInput};
 pub use real::Real;
