@@ -484,6 +484,58 @@ where
     (with_step.saturating_sub(empty)) * per_tick / (reps * prepared.len() as u32)
 }
 
+/// Instructions per call of `f` on the 50 golden inputs (20 repetitions), less the loop's cost.
+#[inline(never)]
+fn instructions_per_call<M>(prepared: &[M; 50], per_tick: u32, mut f: impl FnMut(&M)) -> u32 {
+    let reps = 20u32;
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for m in prepared.iter() {
+            f(core::hint::black_box(m));
+        }
+    }
+    let with_call = elapsed(start, SYST::get_current());
+    let start = SYST::get_current();
+    for _ in 0..reps {
+        for m in prepared.iter() {
+            core::hint::black_box(m);
+        }
+    }
+    let empty = elapsed(start, SYST::get_current());
+    (with_call.saturating_sub(empty)) * per_tick / (reps * prepared.len() as u32)
+}
+
+/// Where a chain controller's step goes: the model's terms (one call that gives X, J, J̇q̇,
+/// M and h), and within them CRBA, RNEA's h and the kinematics called on their own.
+#[inline(never)]
+fn step_breakdown<const N: usize, const D: usize>(
+    name: &str,
+    arm: &Chain<f32, N>,
+    prepared: &[(Measurement<f32, N, D>, Reference<f32, D>); 50],
+    per_tick: u32,
+) {
+    let terms = instructions_per_call(prepared, per_tick, |(m, _)| {
+        core::hint::black_box(SerialArm::<f32, N, D>::terms(arm, &m.q, &m.qd));
+    });
+    let crba = instructions_per_call(prepared, per_tick, |(m, _)| {
+        core::hint::black_box(arm.mass_matrix(&m.q));
+    });
+    let rnea = instructions_per_call(prepared, per_tick, |(m, _)| {
+        core::hint::black_box(arm.bias(&m.q, &m.qd));
+    });
+    let kin = instructions_per_call(prepared, per_tick, |(m, _)| {
+        core::hint::black_box(Kinematics::<f32, N, D>::kinematics(arm, &m.q, &m.qd));
+    });
+    hprintln!(
+        "instructions in {}: terms {} (alone: CRBA with its placements {}, RNEA h {}, FK + J + J̇q̇ {})",
+        name,
+        terms,
+        crba,
+        rnea,
+        kin
+    );
+}
+
 /// Instructions and stack of one controller's step, printed.
 // Out of line: inlined into `main`, the image's literal pools fall out of the
 // pc-relative range of the M4's loads ("out of range pc-relative fixup value").
@@ -888,6 +940,7 @@ fn main() -> ! {
     }
     let prepared = core::array::from_fn(|i| chain_inputs(&PANDA[i]));
     measure_step("panda pose (paper)", &panda, &prepared, per_tick);
+    step_breakdown("panda pose (paper)", &panda.config().model, &prepared, per_tick);
     let prepared = core::array::from_fn(|i| chain_inputs(&UR5[i]));
     measure_step("ur5 position (paper)", &ur5, &prepared, per_tick);
     hprintln!(

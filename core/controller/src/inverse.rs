@@ -148,17 +148,7 @@ impl<T: Real> GuardedInverse<T> {
         // Wide: G = ĴĴᵀ (D × D). h² = det G / (block scale), compared squared (no sqrt when
         // regular).
         let jt = j.transpose();
-        // The lower triangle of G only: the factor reads no more.
-        let mut g = SMatrix::<T, D, D>::zeros();
-        for a in 0..D {
-            for b in 0..=a {
-                let mut x = T::zero();
-                for k in 0..N {
-                    x += j[(a, k)] * j[(b, k)];
-                }
-                g[(a, b)] = x;
-            }
-        }
+        let g = j * jt;
         let diag = block_scale(&g);
         let chol = Llt::new(&g);
         let det = chol.as_ref().map_or(T::zero(), Llt::determinant);
