@@ -125,6 +125,17 @@ pub trait Dynamics<T: Real, const N: usize> {
         (qd.transpose() * m * qd)[(0, 0)] * T::lit(0.5) + self.potential_energy(q)
     }
 
+    /// M's Cholesky factor and h at one state, from which q̈ for any τ at that state is one
+    /// more solve ([`StateDynamics::acceleration`]): a plant that reports q̈ under the held
+    /// torque and then integrates from the same state under a new one factors M once.
+    /// `None` when M is not positive definite at this state (a non-finite state, say).
+    fn state_dynamics(&self, q: &SVector<T, N>, qd: &SVector<T, N>) -> Option<StateDynamics<T, N>> {
+        Some(StateDynamics {
+            factor: crate::Llt::new(&self.mass_matrix(q))?,
+            bias: self.bias(q, qd),
+        })
+    }
+
     /// Forward dynamics: q̈ from M q̈ = τ − h by a Cholesky solve (M is never inverted).
     /// `None` when M is not positive definite at this state (a non-finite state, say).
     fn forward_dynamics(
@@ -133,9 +144,24 @@ pub trait Dynamics<T: Real, const N: usize> {
         qd: &SVector<T, N>,
         tau: &SVector<T, N>,
     ) -> Option<SVector<T, N>> {
-        let m = self.mass_matrix(q);
-        let rhs = tau - self.bias(q, qd);
-        m.cholesky().map(|c| c.solve(&rhs))
+        self.state_dynamics(q, qd).map(|s| s.acceleration(tau))
+    }
+}
+
+/// M's factor and h at one state ([`Dynamics::state_dynamics`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateDynamics<T: Real, const N: usize> {
+    /// M = L Lᵀ.
+    pub factor: crate::Llt<T, N>,
+    /// h(q, q̇).
+    pub bias: SVector<T, N>,
+}
+
+impl<T: Real, const N: usize> StateDynamics<T, N> {
+    /// q̈ = M⁻¹ (τ − h).
+    #[inline]
+    pub fn acceleration(&self, tau: &SVector<T, N>) -> SVector<T, N> {
+        self.factor.solve(&(tau - self.bias))
     }
 }
 

@@ -19,9 +19,22 @@ pub fn rk4_step<T: Real, A: Dynamics<T, N>, const N: usize>(
     tau: &SVector<T, N>,
     h: T,
 ) -> Option<JointState<T, N>> {
+    let a1 = arm.forward_dynamics(&s.q, &s.qd, tau)?;
+    rk4_step_from(arm, s, tau, h, &a1)
+}
+
+/// [`rk4_step`] with the first stage's q̈ at `s` under `tau` already known (a plant that has
+/// just reported it, [`Dynamics::state_dynamics`]); the same arithmetic, one solve fewer.
+pub fn rk4_step_from<T: Real, A: Dynamics<T, N>, const N: usize>(
+    arm: &A,
+    s: &JointState<T, N>,
+    tau: &SVector<T, N>,
+    h: T,
+    a1: &SVector<T, N>,
+) -> Option<JointState<T, N>> {
     let f = |q: &SVector<T, N>, qd: &SVector<T, N>| arm.forward_dynamics(q, qd, tau);
     let half = h * T::lit(0.5);
-    let a1 = f(&s.q, &s.qd)?;
+    let a1 = *a1;
     let (q2, v2) = (s.q + s.qd * half, s.qd + a1 * half);
     let a2 = f(&q2, &v2)?;
     let (q3, v3) = (s.q + v2 * half, s.qd + a2 * half);

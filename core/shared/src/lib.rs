@@ -17,11 +17,12 @@ mod trig;
 mod two_link;
 
 pub use arm::{
-    ArmTerms, Dynamics, Kinematics, SerialArm, TaskKinematics, ToolKinematics, ToolTerms,
+    ArmTerms, Dynamics, Kinematics, SerialArm, StateDynamics, TaskKinematics, ToolKinematics,
+    ToolTerms,
 };
 pub use chain::{Chain, ChainData, ChainError, FrameSpec, JointKind, JointSpec, Limits};
 pub use cholesky::{cholesky_solve, Llt};
-pub use integrator::{rk4_step, JointState};
+pub use integrator::{rk4_step, rk4_step_from, JointState};
 pub use measurement::{Measurement, ReplayInput};
 pub use real::Real;
 pub use task::task_error;

@@ -1,6 +1,7 @@
 //! The simulated arm: state, held torque, integrator and sensor.
 use crate::{rk4_step, Divergence, JointState, Noise, Sensor};
 use armloop_rt::plant_loop::Arm;
+use armloop_shared::{rk4_step_from, StateDynamics};
 use armloop_shared::{Measurement, Real, SVector, SerialArm};
 use core::marker::PhantomData;
 
@@ -36,6 +37,9 @@ pub struct Plant<T: Real, A, const N: usize, const D: usize> {
     tau: SVector<T, N>,
     tick: u64,
     sensor: Sensor,
+    /// M's factor and h at `state`, left by `measure` for the first RK4 stage of the next
+    /// `advance`, which starts from the same state under the new torque.
+    at_state: Option<StateDynamics<T, N>>,
 }
 
 impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A, N, D> {
@@ -52,6 +56,7 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A,
             tau: SVector::zeros(),
             tick: 0,
             sensor: Sensor::new(noise),
+            at_state: None,
         }
     }
 
@@ -85,10 +90,12 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A,
     /// (the arm has no losses between its drives and its links).
     pub fn measure(&mut self) -> Result<Measurement<T, N, D>, Divergence> {
         let s = self.state;
-        let qdd = self
+        let dynamics = self
             .arm
-            .forward_dynamics(&s.q, &s.qd, &self.tau)
+            .state_dynamics(&s.q, &s.qd)
             .ok_or_else(|| self.diverged("mass matrix not positive definite", f64::NAN))?;
+        let qdd = dynamics.acceleration(&self.tau);
+        self.at_state = Some(dynamics);
         Ok(self
             .sensor
             .read(&self.arm, T::lit(self.time()), &s.q, &s.qd, &qdd, &self.tau))
@@ -102,9 +109,15 @@ impl<T: Real, A: SerialArm<T, N, D>, const N: usize, const D: usize> Plant<T, A,
         self.tau = *tau;
         let h = T::lit(self.config.dt / f64::from(self.config.substeps.max(1)));
         let mut s = self.state;
+        // The first stage at this state reuses what `measure` factored here (the same
+        // arithmetic as `rk4_step`, one solve fewer).
+        let mut first = self.at_state.take().map(|d| d.acceleration(&self.tau));
         for _ in 0..self.config.substeps.max(1) {
-            s = rk4_step(&self.arm, &s, &self.tau, h)
-                .ok_or_else(|| self.diverged("mass matrix not positive definite", f64::NAN))?;
+            let next = match first.take() {
+                Some(a1) => rk4_step_from(&self.arm, &s, &self.tau, h, &a1),
+                None => rk4_step(&self.arm, &s, &self.tau, h),
+            };
+            s = next.ok_or_else(|| self.diverged("mass matrix not positive definite", f64::NAN))?;
         }
         self.tick += 1;
         let finite = s.q.iter().chain(s.qd.iter()).all(|x| x.is_finite());

@@ -145,13 +145,12 @@ impl<T: Real, const N: usize> Dynamics<T, N> for Chain<T, N> {
         self.rnea(q, qd, qdd)
     }
 
-    fn forward_dynamics(
+    fn state_dynamics(
         &self,
         q: &SVector<T, N>,
         qd: &SVector<T, N>,
-        tau: &SVector<T, N>,
-    ) -> Option<SVector<T, N>> {
-        self.forward_dynamics_chol(q, qd, tau)
+    ) -> Option<crate::StateDynamics<T, N>> {
+        self.state_dynamics_on(q, qd)
     }
 }
 
