@@ -25,14 +25,16 @@ pub const fn assert_task_dim<const D: usize>() {
 #[inline]
 pub fn rotation_exp<T: Real>(r: &Vec3<T>) -> Mat3<T> {
     let t2 = r.norm_squared();
-    let k = skew(r);
     if t2 < T::lit(1e-12) {
+        let k = skew(r);
         // Second-order series: exact to rounding for θ² < 1e-12.
         return Mat3::identity() + k + k * k * T::lit(0.5);
     }
+    // Rodrigues on the unit axis, c I + s [a]× + (1 − c) a aᵀ written out: [r]×² = r rᵀ − θ² I
+    // costs an outer product, not a 3×3 product.
     let t = t2.sqrt();
     let (s, c) = t.sincos();
-    Mat3::identity() + k * (s / t) + k * k * ((T::one() - c) / t2)
+    crate::spatial::axis_rotation(&(r / t), s, c)
 }
 
 /// log: the rotation vector of a rotation matrix, through its unit quaternion (Shepperd's
