@@ -13,13 +13,15 @@ use nalgebra::{SMatrix, SVector};
 
 impl<T: Real, const N: usize> Chain<T, N> {
     /// Sᵢ in the base frame, about the base's origin: (p × a, a) for a revolute joint at p with
-    /// axis a, (a, 0) for a prismatic one. For a joint about ±z the axis is a column of Rᵢ.
+    /// axis a, (a, 0) for a prismatic one. For a joint about ±e_k the axis is a column of Rᵢ.
     #[inline]
     pub(crate) fn world_subspace(&self, i: usize, world: &Placement<T>) -> Motion<T> {
         let l = &self.links()[i];
         let r = &world.rot;
         let a = if l.axis[0] == T::zero() && l.axis[1] == T::zero() {
             r.column(2).into_owned() * l.axis[2]
+        } else if let Some((k, sign)) = l.principal_axis() {
+            r.column(k).into_owned() * sign
         } else {
             r * l.axis
         };

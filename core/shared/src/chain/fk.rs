@@ -1,5 +1,6 @@
 //! Forward kinematics: the placement of every joint frame and of the tip in the base.
-use super::{joint_motion, Chain, JointKind};
+use super::{joint_motion, principal, Chain, JointKind};
+use crate::spatial::Mat3;
 use crate::spatial::Placement;
 use crate::Real;
 use nalgebra::SVector;
@@ -11,16 +12,22 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut out = [Placement::identity(); N];
         for (i, l) in self.links().iter().enumerate() {
             let o = &l.origin.rot;
-            if l.kind == JointKind::Revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
-                // About ±z (every Panda joint, half the UR5's): origin · Rz(±q) is a rotation
-                // of the origin's first two columns.
+            let revolute = l.kind == JointKind::Revolute;
+            if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+                // About ±z (every Panda joint, half the UR5's), first and on its own:
+                // origin · Rz(±q) turns the origin's first two columns into each other.
                 let (s, c) = (q[i] * l.axis[2]).sincos();
-                let (c0, c1) = (o.column(0).into_owned(), o.column(1).into_owned());
-                let mut rot = *o;
-                rot.set_column(0, &(c0 * c + c1 * s));
-                rot.set_column(1, &(c1 * c - c0 * s));
                 out[i] = Placement {
-                    rot,
+                    rot: turn_columns::<T, 2>(o, s, c),
+                    pos: l.origin.pos,
+                };
+                continue;
+            }
+            if let (true, Some((k, sign))) = (revolute, l.principal_axis()) {
+                // About ±x or ±y (the UR5's other joints): the same on those columns.
+                let (s, c) = (q[i] * sign).sincos();
+                out[i] = Placement {
+                    rot: principal!(k, turn_columns(o, s, c)),
                     pos: l.origin.pos,
                 };
                 continue;
@@ -59,4 +66,15 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let w = self.world_placements(&self.local_placements(q));
         self.tip_placement(&w)
     }
+}
+
+/// o · R_K(θ) from (sin θ, cos θ): columns K + 1 and K + 2 of o turn into each other.
+#[inline(always)]
+fn turn_columns<T: Real, const K: usize>(o: &Mat3<T>, s: T, c: T) -> Mat3<T> {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let (c1, c2) = (o.column(k1).into_owned(), o.column(k2).into_owned());
+    let mut rot = *o;
+    rot.set_column(k1, &(c1 * c + c2 * s));
+    rot.set_column(k2, &(c2 * c - c1 * s));
+    rot
 }

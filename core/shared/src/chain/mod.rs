@@ -425,6 +425,36 @@ impl<T: Real, const N: usize> Chain<T, N> {
     }
 }
 
+impl<T: Real> Link<T> {
+    /// The axis as (k, ±1) when it is ±e_k, a principal axis of the joint frame (every Panda
+    /// and UR5 joint), so that the algorithms take a column or an entry where they would
+    /// multiply by the axis. Callers dispatch on k to code with constant indices
+    /// ([`principal`]).
+    #[inline]
+    pub fn principal_axis(&self) -> Option<(usize, T)> {
+        let z = T::zero();
+        match (self.axis[0] == z, self.axis[1] == z, self.axis[2] == z) {
+            (false, true, true) => Some((0, self.axis[0])),
+            (true, false, true) => Some((1, self.axis[1])),
+            (true, true, false) => Some((2, self.axis[2])),
+            _ => None,
+        }
+    }
+}
+
+/// Calls `f::<K>` for the principal axis k, so that the indices K, K + 1, K + 2 (mod 3) are
+/// constants in the code each axis gets.
+macro_rules! principal {
+    ($k:expr, $f:ident ( $($arg:expr),* )) => {
+        match $k {
+            0 => $f::<_, 0>($($arg),*),
+            1 => $f::<_, 1>($($arg),*),
+            _ => $f::<_, 2>($($arg),*),
+        }
+    };
+}
+pub(crate) use principal;
+
 /// The joint's own motion at position q: a rotation about, or a translation along, its axis.
 #[inline]
 pub(crate) fn joint_motion<T: Real>(l: &Link<T>, q: T) -> Placement<T> {

@@ -2,7 +2,7 @@
 //!
 //! Gravity enters as a base acceleration of −g, so the same pass gives G(q) at q̇ = q̈ = 0 and
 //! h(q, q̇) = C(q, q̇) q̇ + G(q) + D q̇ at q̈ = 0.
-use super::{Chain, JointKind};
+use super::{principal, Chain, JointKind};
 use crate::spatial::{Force, Motion, Placement};
 use crate::Real;
 use nalgebra::SVector;
@@ -43,18 +43,14 @@ impl<T: Real, const N: usize> Chain<T, N> {
         for i in 0..N {
             let l = &self.links()[i];
             let (vp, ap) = (local[i].act_inv_motion(&v), local[i].act_inv_motion(&a));
-            if l.kind == JointKind::Revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
-                // About ±z (every Panda joint, half the UR5's): S = (0, ±e_z), so S q̇ adds to
-                // one entry and v × S q̇ is two products per part.
-                let w = l.axis[2] * qd[i];
-                v = vp;
-                v.ang[2] += w;
-                a = ap;
-                a.ang[2] += l.axis[2] * qdd[i];
-                a.lin[0] += v.lin[1] * w;
-                a.lin[1] -= v.lin[0] * w;
-                a.ang[0] += v.ang[1] * w;
-                a.ang[1] -= v.ang[0] * w;
+            let revolute = l.kind == JointKind::Revolute;
+            if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+                // About ±z (every Panda joint, half the UR5's), first and on its own: S =
+                // (0, ±e_z), so S q̇ adds to one entry and v × S q̇ is two products per part.
+                (v, a) = revolute_step::<T, 2>(vp, ap, l.axis[2] * qd[i], l.axis[2] * qdd[i]);
+            } else if let (true, Some((k, sign))) = (revolute, l.principal_axis()) {
+                // About ±x or ±y (the UR5's other joints): the same with those indices.
+                (v, a) = principal!(k, revolute_step(vp, ap, sign * qd[i], sign * qdd[i]));
             } else {
                 let s = self.subspace(i);
                 let vj = s.scale(qd[i]);
@@ -69,11 +65,11 @@ impl<T: Real, const N: usize> Chain<T, N> {
         let mut tau = SVector::<T, N>::zeros();
         for i in (0..N).rev() {
             let l = &self.links()[i];
-            let st = if l.kind == JointKind::Revolute
-                && l.axis[0] == T::zero()
-                && l.axis[1] == T::zero()
-            {
+            let revolute = l.kind == JointKind::Revolute;
+            let st = if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
                 l.axis[2] * f[i].ang[2]
+            } else if let (true, Some((k, sign))) = (revolute, l.principal_axis()) {
+                sign * f[i].ang[k]
             } else {
                 self.subspace(i).dot(&f[i])
             };
@@ -99,4 +95,25 @@ impl<T: Real, const N: usize> Chain<T, N> {
     ) -> SVector<T, N> {
         self.rnea_on(&self.local_placements(q), qd, qdd, true).tau
     }
+}
+
+/// v = vₚ + w e_K and a = aₚ + ẇ e_K + v × w e_K for a revolute joint about e_K (w = ±q̇,
+/// ẇ = ±q̈), with constant indices.
+#[inline(always)]
+fn revolute_step<T: Real, const K: usize>(
+    vp: Motion<T>,
+    ap: Motion<T>,
+    w: T,
+    wd: T,
+) -> (Motion<T>, Motion<T>) {
+    let (k1, k2) = ((K + 1) % 3, (K + 2) % 3);
+    let mut v = vp;
+    v.ang[K] += w;
+    let mut a = ap;
+    a.ang[K] += wd;
+    a.lin[k1] += v.lin[k2] * w;
+    a.lin[k2] -= v.lin[k1] * w;
+    a.ang[k1] += v.ang[k2] * w;
+    a.ang[k2] -= v.ang[k1] * w;
+    (v, a)
 }
