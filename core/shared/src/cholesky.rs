@@ -2,7 +2,7 @@
 //! triangle only and in place on the stack (column by column, Cholesky–Crout), and its solves.
 //!
 //! nalgebra's `Cholesky` does the same work through a general column-oriented kernel that
-//! copies the matrix and each right-hand side; on the plant's forward dynamics (7×7, nine
+//! copies the matrix and each right-hand side; on the plant's forward dynamics (7×7, eight
 //! solves per 1 ms tick) this one takes about half its time. It reads only the lower triangle,
 //! which is all that CRBA's M and the controller's Gram matrix ĴĴᵀ need to fill.
 use crate::Real;

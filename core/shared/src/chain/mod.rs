@@ -428,8 +428,8 @@ impl<T: Real, const N: usize> Chain<T, N> {
 impl<T: Real> Link<T> {
     /// The axis as (k, ±1) when it is ±e_k, a principal axis of the joint frame (every Panda
     /// and UR5 joint), so that the algorithms take a column or an entry where they would
-    /// multiply by the axis. Callers dispatch on k to code with constant indices
-    /// ([`principal`]).
+    /// multiply by the axis. Callers dispatch on k to code with constant indices (the
+    /// crate's `principal!`).
     #[inline]
     pub fn principal_axis(&self) -> Option<(usize, T)> {
         let z = T::zero();
