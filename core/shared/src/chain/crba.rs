@@ -18,7 +18,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
     pub(crate) fn world_subspace(&self, i: usize, world: &Placement<T>) -> Motion<T> {
         let l = &self.links()[i];
         let r = &world.rot;
-        let a = if l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+        let a = if l.about_z() {
             r.column(2).into_owned() * l.axis[2]
         } else if let Some((k, sign)) = l.principal_axis() {
             r.column(k).into_owned() * sign

@@ -13,7 +13,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
         for (i, l) in self.links().iter().enumerate() {
             let o = &l.origin.rot;
             let revolute = l.kind == JointKind::Revolute;
-            if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+            if revolute && l.about_z() {
                 // About ±z (every Panda joint, half the UR5's), first and on its own:
                 // origin · Rz(±q) turns the origin's first two columns into each other.
                 let (s, c) = (q[i] * l.axis[2]).sincos();

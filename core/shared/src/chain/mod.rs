@@ -336,8 +336,9 @@ impl<T: Real, const N: usize> Chain<T, N> {
             tip: tip_p,
             gravity: Vec3::new(gravity[0], gravity[1], gravity[2]),
         };
+        // The same factor the forward dynamics and the controller use.
         let m = chain.crba(&nalgebra::SVector::zeros());
-        if m.cholesky().is_none() {
+        if crate::Llt::new(&m).is_none() {
             return fail(
                 N,
                 "mass",
@@ -426,6 +427,13 @@ impl<T: Real, const N: usize> Chain<T, N> {
 }
 
 impl<T: Real> Link<T> {
+    /// Whether the axis is ±z (every Panda joint, half the UR5's): the fast path each
+    /// algorithm takes first, with constant indices.
+    #[inline]
+    pub fn about_z(&self) -> bool {
+        self.axis[0] == T::zero() && self.axis[1] == T::zero()
+    }
+
     /// The axis as (k, ±1) when it is ±e_k, a principal axis of the joint frame (every Panda
     /// and UR5 joint), so that the algorithms take a column or an entry where they would
     /// multiply by the axis. Callers dispatch on k to code with constant indices (the

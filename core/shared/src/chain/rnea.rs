@@ -44,7 +44,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
             let l = &self.links()[i];
             let (vp, ap) = (local[i].act_inv_motion(&v), local[i].act_inv_motion(&a));
             let revolute = l.kind == JointKind::Revolute;
-            if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+            if revolute && l.about_z() {
                 // About ±z (every Panda joint, half the UR5's), first and on its own: S =
                 // (0, ±e_z), so S q̇ adds to one entry and v × S q̇ is two products per part.
                 (v, a) = revolute_step::<T, 2>(vp, ap, l.axis[2] * qd[i], l.axis[2] * qdd[i]);
@@ -66,7 +66,7 @@ impl<T: Real, const N: usize> Chain<T, N> {
         for i in (0..N).rev() {
             let l = &self.links()[i];
             let revolute = l.kind == JointKind::Revolute;
-            let st = if revolute && l.axis[0] == T::zero() && l.axis[1] == T::zero() {
+            let st = if revolute && l.about_z() {
                 l.axis[2] * f[i].ang[2]
             } else if let (true, Some((k, sign))) = (revolute, l.principal_axis()) {
                 sign * f[i].ang[k]
